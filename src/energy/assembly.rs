@@ -1,0 +1,215 @@
+//! Sparse Hessian pattern, built once per sheet, and parallel conflict-free assembly.
+//!
+//! The pattern is node-blocked: column (node m, dof c) holds, for each neighbour n of m in
+//! sorted order, the rows of n's dofs. Both triangles are stored. Every element knows, for each
+//! pair of its local nodes, the slot of one in the other's neighbour list, so scattering a value
+//! costs one table lookup. Elements are greedily coloured so that no two elements of one colour
+//! share a node: within a colour they run in parallel and write disjoint entries.
+
+use crate::sheet::Sheet;
+use crate::vec3::{Mat3, Vec3, dot, mat_vec};
+
+/// A slice that parallel workers may write at disjoint indices.
+pub struct SyncSlice {
+    ptr: *mut f64,
+    len: usize,
+}
+unsafe impl Sync for SyncSlice {}
+unsafe impl Send for SyncSlice {}
+impl SyncSlice {
+    pub fn new(s: &mut [f64]) -> SyncSlice {
+        SyncSlice { ptr: s.as_mut_ptr(), len: s.len() }
+    }
+    /// # Safety
+    /// No other thread may access index i concurrently.
+    #[inline]
+    pub unsafe fn add(&self, i: usize, v: f64) {
+        debug_assert!(i < self.len);
+        unsafe { *self.ptr.add(i) += v };
+    }
+}
+
+pub struct HessianPattern {
+    pub n: usize,
+    pub col_ptr: Vec<usize>,
+    pub row_idx: Vec<usize>,
+    nbr_start: Vec<usize>,
+    /// Row offset within a column of node m of the block of its neighbour in slot s.
+    row_offset: Vec<usize>,
+    self_slot: Vec<usize>,
+    /// Per element: slot of local node a in the neighbour list of local node b, at [a·6 + b].
+    element_slots: Vec<[u32; 36]>,
+    /// Elements grouped by colour.
+    pub colors: Vec<Vec<u32>>,
+}
+
+impl HessianPattern {
+    pub fn new(sheet: &Sheet) -> HessianPattern {
+        let nn = sheet.n_nodes();
+        let mut nbrs: Vec<Vec<usize>> = (0..nn).map(|i| vec![i]).collect();
+        for e in &sheet.elements {
+            for &a in &e.nodes {
+                for &b in &e.nodes {
+                    nbrs[a].push(b);
+                }
+            }
+        }
+        for l in nbrs.iter_mut() {
+            l.sort_unstable();
+            l.dedup();
+        }
+        let mut nbr_start = Vec::with_capacity(nn + 1);
+        let mut row_offset = Vec::new();
+        let mut self_slot = Vec::with_capacity(nn);
+        let mut col_ptr = vec![0usize];
+        let mut row_idx = Vec::new();
+        for m in 0..nn {
+            nbr_start.push(row_offset.len());
+            let mut off = 0;
+            let mut rows = Vec::new();
+            for &n in &nbrs[m] {
+                row_offset.push(off);
+                off += sheet.dof_count[n] as usize;
+                for r in 0..sheet.dof_count[n] as usize {
+                    rows.push(sheet.dof_offset[n] + r);
+                }
+            }
+            self_slot.push(nbrs[m].binary_search(&m).unwrap());
+            for _ in 0..sheet.dof_count[m] {
+                row_idx.extend_from_slice(&rows);
+                col_ptr.push(row_idx.len());
+            }
+        }
+        nbr_start.push(row_offset.len());
+        let element_slots = sheet
+            .elements
+            .iter()
+            .map(|e| {
+                let mut s = [u32::MAX; 36];
+                for (a, &na) in e.nodes.iter().enumerate() {
+                    for (b, &nb) in e.nodes.iter().enumerate() {
+                        s[a * 6 + b] = nbrs[nb].binary_search(&na).unwrap() as u32;
+                    }
+                }
+                s
+            })
+            .collect();
+        // Greedy colouring: smallest colour unused by any element sharing a node.
+        let mut node_colors: Vec<Vec<u32>> = vec![Vec::new(); nn];
+        let mut colors: Vec<Vec<u32>> = Vec::new();
+        for (t, e) in sheet.elements.iter().enumerate() {
+            let mut c = 0u32;
+            while e.nodes.iter().any(|&n| node_colors[n].contains(&c)) {
+                c += 1;
+            }
+            if c as usize == colors.len() {
+                colors.push(Vec::new());
+            }
+            colors[c as usize].push(t as u32);
+            for &n in &e.nodes {
+                node_colors[n].push(c);
+            }
+        }
+        HessianPattern { n: sheet.n_dofs, col_ptr, row_idx, nbr_start, row_offset, self_slot, element_slots, colors }
+    }
+
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    pub fn symbolic(&self) -> faer::sparse::SymbolicSparseColMat<usize> {
+        faer::sparse::SymbolicSparseColMat::new_checked(self.n, self.n, self.col_ptr.clone(), None, self.row_idx.clone())
+    }
+
+    pub fn symbolic_ref(&self) -> faer::sparse::SymbolicSparseColMatRef<'_, usize> {
+        faer::sparse::SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx)
+    }
+
+    pub fn matrix(&self, values: Vec<f64>) -> faer::sparse::SparseColMat<usize, f64> {
+        faer::sparse::SparseColMat::new(self.symbolic(), values)
+    }
+
+    pub fn matrix_ref<'a>(&'a self, values: &'a [f64]) -> faer::sparse::SparseColMatRef<'a, usize, f64> {
+        faer::sparse::SparseColMatRef::new(self.symbolic_ref(), values)
+    }
+
+    /// Position of the first row of node `row_node`'s block in column (col_node, c).
+    #[inline]
+    fn position(&self, sheet: &Sheet, col_node: usize, c: usize, slot: usize) -> usize {
+        self.col_ptr[sheet.dof_offset[col_node] + c] + self.row_offset[self.nbr_start[col_node] + slot]
+    }
+
+    /// Reduce one element's stencil-point gradient and Hessian to its nodes' dofs and add them.
+    ///
+    /// # Safety
+    /// No other thread may touch the dofs or Hessian columns of this element's nodes.
+    pub unsafe fn scatter(
+        &self,
+        sheet: &Sheet,
+        t: usize,
+        grad: &[Vec3; 6],
+        hess: Option<&[[Mat3; 6]; 6]>,
+        g_out: &SyncSlice,
+        h_out: Option<&SyncSlice>,
+    ) {
+        let e = &sheet.elements[t];
+        for (p, pt) in e.points.iter().enumerate() {
+            if let Some(pt) = pt {
+                let node = e.nodes[pt.local as usize];
+                for c in 0..sheet.dof_count[node] as usize {
+                    unsafe { g_out.add(sheet.dof_offset[node] + c, dot(pt.jac[c], grad[p])) };
+                }
+            }
+        }
+        let (Some(hess), Some(h_out)) = (hess, h_out) else { return };
+        let slots = &self.element_slots[t];
+        for (p, pp) in e.points.iter().enumerate() {
+            let Some(pp) = pp else { continue };
+            let na = e.nodes[pp.local as usize];
+            let ka = sheet.dof_count[na] as usize;
+            for (q, qq) in e.points.iter().enumerate() {
+                let Some(qq) = qq else { continue };
+                let nb = e.nodes[qq.local as usize];
+                let kb = sheet.dof_count[nb] as usize;
+                let slot = slots[pp.local as usize * 6 + qq.local as usize] as usize;
+                for d in 0..kb {
+                    // H_pq J_q[:, d], then J_p[:, c]ᵀ of it.
+                    let hj = mat_vec(&hess[p][q], qq.jac[d]);
+                    let pos = self.position(sheet, nb, d, slot);
+                    for c in 0..ka {
+                        unsafe { h_out.add(pos + c, dot(pp.jac[c], hj)) };
+                    }
+                }
+            }
+        }
+    }
+
+    /// Add a per-node gradient and diagonal Hessian block (tip potential).
+    ///
+    /// # Safety
+    /// No other thread may touch this node's dofs or columns.
+    pub unsafe fn scatter_node(
+        &self,
+        sheet: &Sheet,
+        node: usize,
+        grad: Vec3,
+        hess: Option<&Mat3>,
+        g_out: &SyncSlice,
+        h_out: Option<&SyncSlice>,
+    ) {
+        let k = sheet.dof_count[node] as usize;
+        let b = &sheet.basis[node];
+        for c in 0..k {
+            unsafe { g_out.add(sheet.dof_offset[node] + c, dot(b[c], grad)) };
+        }
+        if let (Some(h), Some(h_out)) = (hess, h_out) {
+            for d in 0..k {
+                let hj = mat_vec(h, b[d]);
+                let pos = self.position(sheet, node, d, self.self_slot[node]);
+                for c in 0..k {
+                    unsafe { h_out.add(pos + c, dot(b[c], hj)) };
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,1148 @@
+//! VTK XML UnstructuredGrid (`.vtu`) reading and writing for triangle meshes.
+//!
+//! Only the ASCII data format is supported. The writer emits `Float64` points
+//! and data arrays, `Int64` connectivity/offsets and `UInt8` cell types, with
+//! every float printed in shortest round-trip form, so `read_vtu(write_vtu(m))`
+//! reproduces `m` bit for bit. The reader is a small hand-written XML parser
+//! that also accepts ASCII files written by ParaView/VTK and meshio (either
+//! quote style, attributes in any order, `Float32`/integer data arrays,
+//! `Int32`/`UInt32`/... cell arrays, `<InformationKey>` children, comments).
+//!
+//! Metadata is stored as XML comments `<!-- ridgesim:KEY=VALUE -->` right
+//! after the `<VTKFile>` opening tag, with key and value percent-escaped so
+//! the comment contains no `--`, no line breaks and no characters XML forbids.
+
+use std::borrow::Cow;
+use std::fmt::{self, Write as _};
+use std::path::Path;
+
+/// A named data array attached to points or cells; `components` values per entry, row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DataArray {
+    pub name: String,
+    pub components: usize,
+    pub values: Vec<f64>,
+}
+
+/// A triangle mesh with optional point/cell data and string metadata.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VtuMesh {
+    pub points: Vec<[f64; 3]>,
+    pub triangles: Vec<[usize; 3]>,
+    pub point_data: Vec<DataArray>,
+    pub cell_data: Vec<DataArray>,
+    /// Free-form key/value metadata, stored as `<!-- ridgesim:key=value -->`
+    /// comments (escaped); round-trips exactly through [`read_vtu`]. Used to
+    /// record config and version.
+    pub metadata: Vec<(String, String)>,
+}
+
+impl VtuMesh {
+    /// The first point data array called `name`.
+    pub fn point_array(&self, name: &str) -> Option<&DataArray> {
+        self.point_data.iter().find(|a| a.name == name)
+    }
+
+    /// The first cell data array called `name`.
+    pub fn cell_array(&self, name: &str) -> Option<&DataArray> {
+        self.cell_data.iter().find(|a| a.name == name)
+    }
+}
+
+/// Error from reading or writing a `.vtu` file.
+#[derive(Debug)]
+pub enum VtuError {
+    /// File system error; the message already names the file.
+    Io(std::io::Error),
+    /// Invalid or unsupported content (or an invalid mesh passed to the writer).
+    Parse { path: String, message: String },
+}
+
+impl fmt::Display for VtuError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            VtuError::Io(e) => write!(f, "{e}"),
+            VtuError::Parse { path, message } => write!(f, "{path}: {message}"),
+        }
+    }
+}
+
+impl std::error::Error for VtuError {}
+
+/// VTK cell type id of a linear triangle.
+const VTK_TRIANGLE: usize = 5;
+/// Prefix of metadata comments.
+const META_PREFIX: &str = "ridgesim:";
+/// Deepest element nesting accepted (VTK files use about 7 levels).
+const MAX_DEPTH: usize = 64;
+const INT_TYPES: &[&str] = &[
+    "Int8", "Int16", "Int32", "Int64", "UInt8", "UInt16", "UInt32", "UInt64",
+];
+const FLOAT_TYPES: &[&str] = &["Float32", "Float64"];
+
+fn parse_error(path: &str, message: impl Into<String>) -> VtuError {
+    VtuError::Parse {
+        path: path.to_string(),
+        message: message.into(),
+    }
+}
+
+/// Wrap an I/O error so that its message names the file.
+fn io_error(path: &Path, e: std::io::Error) -> VtuError {
+    VtuError::Io(std::io::Error::new(
+        e.kind(),
+        format!("{}: {e}", path.display()),
+    ))
+}
+
+// ---------------------------------------------------------------------------
+// Writing
+// ---------------------------------------------------------------------------
+
+/// Validate `mesh` and write it atomically (see [`super::write_atomic`]).
+pub fn write_vtu(path: &Path, mesh: &VtuMesh) -> Result<(), VtuError> {
+    validate(mesh, &path.display().to_string())?;
+    super::write_atomic(path, to_string(mesh).as_bytes()).map_err(|e| io_error(path, e))
+}
+
+/// Check everything the reader would reject, so that whatever is written
+/// can be read back.
+fn validate(mesh: &VtuMesh, path: &str) -> Result<(), VtuError> {
+    for (i, p) in mesh.points.iter().enumerate() {
+        if let Some(c) = p.iter().find(|c| !c.is_finite()) {
+            return Err(parse_error(
+                path,
+                format!("point {i} has a non-finite coordinate ({c})"),
+            ));
+        }
+    }
+    let n = mesh.points.len();
+    for (i, t) in mesh.triangles.iter().enumerate() {
+        if let Some(v) = t.iter().find(|&&v| v >= n) {
+            return Err(parse_error(
+                path,
+                format!("triangle {i} references point {v}, but there are only {n} points"),
+            ));
+        }
+    }
+    validate_arrays(&mesh.point_data, "point", n, "points", path)?;
+    validate_arrays(&mesh.cell_data, "cell", mesh.triangles.len(), "cells", path)
+}
+
+fn validate_arrays(
+    arrays: &[DataArray],
+    kind: &str,
+    count: usize,
+    unit: &str,
+    path: &str,
+) -> Result<(), VtuError> {
+    for a in arrays {
+        if !a.name.chars().all(is_xml_char) {
+            return Err(parse_error(
+                path,
+                format!(
+                    "{kind} data name {:?} contains a character XML cannot store",
+                    a.name
+                ),
+            ));
+        }
+        let what = format!("{kind} data '{}'", a.name);
+        if a.components == 0 {
+            return Err(parse_error(path, format!("{what} has 0 components")));
+        }
+        let expected = count
+            .checked_mul(a.components)
+            .ok_or_else(|| parse_error(path, format!("{what} is too large")))?;
+        if a.values.len() != expected {
+            return Err(parse_error(
+                path,
+                format!(
+                    "{what} has {} values, expected {expected} ({count} {unit} x {} components)",
+                    a.values.len(),
+                    a.components
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The XML text of `mesh`. Does not validate; [`write_vtu`] does.
+pub fn to_string(mesh: &VtuMesh) -> String {
+    let data_len: usize = mesh
+        .point_data
+        .iter()
+        .chain(&mesh.cell_data)
+        .map(|a| a.values.len())
+        .sum();
+    let mut out = String::with_capacity(
+        1024 + 24 * (3 * mesh.points.len() + data_len) + 32 * mesh.triangles.len(),
+    );
+
+    out.push_str("<?xml version=\"1.0\"?>\n");
+    out.push_str(
+        "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n",
+    );
+    for (key, value) in &mesh.metadata {
+        out.push_str("<!-- ");
+        out.push_str(META_PREFIX);
+        escape_meta(key, true, &mut out);
+        out.push('=');
+        escape_meta(value, false, &mut out);
+        out.push_str(" -->\n");
+    }
+    out.push_str("  <UnstructuredGrid>\n");
+    // Writing into a String cannot fail, so fmt results are ignored below.
+    let _ = writeln!(
+        out,
+        "    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{}\">",
+        mesh.points.len(),
+        mesh.triangles.len()
+    );
+
+    for (section, arrays) in [
+        ("PointData", &mesh.point_data),
+        ("CellData", &mesh.cell_data),
+    ] {
+        let _ = writeln!(out, "      <{section}>");
+        for a in arrays {
+            write_f64_array(&mut out, Some(&a.name), a.components, &a.values);
+        }
+        let _ = writeln!(out, "      </{section}>");
+    }
+
+    out.push_str("      <Points>\n");
+    let coords: Vec<f64> = mesh.points.iter().flatten().copied().collect();
+    write_f64_array(&mut out, None, 3, &coords);
+    out.push_str("      </Points>\n");
+
+    out.push_str("      <Cells>\n");
+    out.push_str("        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
+    for [a, b, c] in &mesh.triangles {
+        let _ = writeln!(out, "          {a} {b} {c}");
+    }
+    out.push_str("        </DataArray>\n");
+    out.push_str("        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
+    write_rows(&mut out, 12, (1..=mesh.triangles.len()).map(|i| 3 * i));
+    out.push_str("        </DataArray>\n");
+    out.push_str("        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
+    write_rows(&mut out, 32, mesh.triangles.iter().map(|_| VTK_TRIANGLE));
+    out.push_str("        </DataArray>\n");
+    out.push_str("      </Cells>\n");
+
+    out.push_str("    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
+    out
+}
+
+/// A Float64 DataArray element; one tuple per line (several scalars per line).
+fn write_f64_array(out: &mut String, name: Option<&str>, components: usize, values: &[f64]) {
+    out.push_str("        <DataArray type=\"Float64\"");
+    if let Some(name) = name {
+        out.push_str(" Name=\"");
+        escape_attr(name, out);
+        out.push('"');
+    }
+    let _ = writeln!(
+        out,
+        " NumberOfComponents=\"{components}\" format=\"ascii\">"
+    );
+    let per_line = if components == 1 { 8 } else { components };
+    for row in values.chunks(per_line.max(1)) {
+        out.push_str("          ");
+        for (i, &v) in row.iter().enumerate() {
+            if i > 0 {
+                out.push(' ');
+            }
+            push_f64(out, v);
+        }
+        out.push('\n');
+    }
+    out.push_str("        </DataArray>\n");
+}
+
+/// Integers, `per_line` to a line.
+fn write_rows(out: &mut String, per_line: usize, values: impl Iterator<Item = usize>) {
+    for (i, v) in values.enumerate() {
+        if i % per_line == 0 {
+            if i > 0 {
+                out.push('\n');
+            }
+            out.push_str("          ");
+        } else {
+            out.push(' ');
+        }
+        let _ = write!(out, "{v}");
+    }
+    if !out.ends_with('\n') {
+        out.push('\n');
+    }
+}
+
+/// Shortest representation that parses back to exactly `v` (both `{}` and
+/// `{:e}` round-trip); plain notation for moderate magnitudes, else exponent.
+fn push_f64(out: &mut String, v: f64) {
+    let a = v.abs();
+    if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) {
+        let _ = write!(out, "{v}");
+    } else {
+        let _ = write!(out, "{v:e}");
+    }
+}
+
+/// Characters allowed in an XML 1.0 document.
+fn is_xml_char(c: char) -> bool {
+    matches!(c, '\t' | '\n' | '\r' | '\u{20}'..='\u{D7FF}' | '\u{E000}'..='\u{FFFD}' | '\u{10000}'..)
+}
+
+/// Escape an attribute value (double-quoted); whitespace controls become
+/// character references so attribute normalisation keeps them.
+fn escape_attr(s: &str, out: &mut String) {
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\t' => out.push_str("&#9;"),
+            '\n' => out.push_str("&#10;"),
+            '\r' => out.push_str("&#13;"),
+            _ => out.push(c),
+        }
+    }
+}
+
+/// Percent-escape metadata for a comment: `%`, `-`, ASCII controls and
+/// non-XML characters always; in keys also `=` and spaces; in values spaces
+/// at either end (the reader trims the comment body).
+fn escape_meta(s: &str, is_key: bool, out: &mut String) {
+    for (i, c) in s.char_indices() {
+        let at_edge = i == 0 || i + c.len_utf8() == s.len();
+        let escape = c == '%'
+            || c == '-'
+            || c.is_ascii_control()
+            || !is_xml_char(c)
+            || (is_key && (c == '=' || c == ' '))
+            || (c == ' ' && at_edge);
+        if escape {
+            let mut buf = [0u8; 4];
+            for b in c.encode_utf8(&mut buf).bytes() {
+                let _ = write!(out, "%{b:02X}");
+            }
+        } else {
+            out.push(c);
+        }
+    }
+}
+
+/// Inverse of [`escape_meta`].
+fn unescape_meta(s: &str) -> Result<String, String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = b
+                .get(i + 1..i + 3)
+                .filter(|h| h.iter().all(u8::is_ascii_hexdigit));
+            let Some(hex) = hex else {
+                return Err(format!(
+                    "invalid %-escape in metadata comment near '{}'",
+                    shorten(&s[i..])
+                ));
+            };
+            // Two ASCII hex digits always form a valid u8.
+            let hi = (hex[0] as char).to_digit(16).unwrap_or(0);
+            let lo = (hex[1] as char).to_digit(16).unwrap_or(0);
+            out.push((hi * 16 + lo) as u8);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out)
+        .map_err(|_| "metadata comment is not valid UTF-8 after unescaping".to_string())
+}
+
+// ---------------------------------------------------------------------------
+// Reading
+// ---------------------------------------------------------------------------
+
+/// Read and parse a `.vtu` file.
+pub fn read_vtu(path: &Path) -> Result<VtuMesh, VtuError> {
+    let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
+    let name = path.display().to_string();
+    match std::str::from_utf8(&bytes) {
+        Ok(text) => parse(text, &name),
+        Err(utf8) => {
+            // Usually raw binary appended data: parse a lossy copy so that the
+            // more helpful error (e.g. "only format=ascii") is reported.
+            parse(&String::from_utf8_lossy(&bytes), &name)?;
+            Err(parse_error(
+                &name,
+                format!("file is not valid UTF-8 (at byte {})", utf8.valid_up_to()),
+            ))
+        }
+    }
+}
+
+/// Parse `.vtu` XML text. `path_for_messages` prefixes error messages.
+pub fn parse(text: &str, path_for_messages: &str) -> Result<VtuMesh, VtuError> {
+    let cx = Ctx {
+        text,
+        path: path_for_messages,
+    };
+    let doc = parse_xml(&cx)?;
+    let root = &doc.root;
+    if root.name != "VTKFile" {
+        return Err(cx.err_at(
+            root.offset,
+            format!("root element is <{}>, expected <VTKFile>", root.name),
+        ));
+    }
+    if let Some(t) = root.attr("type")
+        && t != "UnstructuredGrid"
+    {
+        return Err(cx.err_at(
+            root.offset,
+            format!("VTKFile type is '{t}'; only UnstructuredGrid is supported"),
+        ));
+    }
+    let grid = root
+        .child("UnstructuredGrid")
+        .ok_or_else(|| cx.err_at(root.offset, "<VTKFile> has no <UnstructuredGrid> element"))?;
+    let mut pieces = grid.children_named("Piece");
+    let piece = pieces
+        .next()
+        .ok_or_else(|| cx.err_at(grid.offset, "<UnstructuredGrid> has no <Piece> element"))?;
+    if let Some(extra) = pieces.next() {
+        return Err(cx.err_at(extra.offset, "multiple <Piece> elements are not supported"));
+    }
+
+    let n_points = count_attr(&cx, piece, "NumberOfPoints")?;
+    let n_cells = count_attr(&cx, piece, "NumberOfCells")?;
+    let points = read_points(&cx, piece, n_points)?;
+    let triangles = read_cells(&cx, piece, n_points, n_cells)?;
+    let point_data = read_data_arrays(&cx, piece.child("PointData"), "point", n_points, "points")?;
+    let cell_data = read_data_arrays(&cx, piece.child("CellData"), "cell", n_cells, "cells")?;
+    let metadata = read_metadata(&cx, &doc.comments)?;
+    Ok(VtuMesh {
+        points,
+        triangles,
+        point_data,
+        cell_data,
+        metadata,
+    })
+}
+
+/// Parsing context: the whole input (for line numbers) and the file name.
+struct Ctx<'a> {
+    text: &'a str,
+    path: &'a str,
+}
+
+impl<'a> Ctx<'a> {
+    fn line(&self, offset: usize) -> usize {
+        let end = offset.min(self.text.len());
+        1 + self.text.as_bytes()[..end]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+    }
+
+    fn err_at(&self, offset: usize, msg: impl fmt::Display) -> VtuError {
+        parse_error(self.path, format!("line {}: {msg}", self.line(offset)))
+    }
+
+    fn truncated(&self, msg: impl fmt::Display) -> VtuError {
+        parse_error(self.path, format!("truncated file: {msg}"))
+    }
+
+    /// Byte offset of a slice of the input (for error locations).
+    fn offset_of(&self, s: &str) -> usize {
+        (s.as_ptr() as usize).saturating_sub(self.text.as_ptr() as usize)
+    }
+}
+
+/// Shorten user text quoted in error messages.
+fn shorten(s: &str) -> String {
+    let mut out: String = s.chars().take(40).filter(|c| !c.is_control()).collect();
+    if s.chars().nth(40).is_some() {
+        out.push_str("...");
+    }
+    out
+}
+
+// --- Minimal XML tree -------------------------------------------------------
+
+/// An XML element; `text` holds its own character data (not its children's)
+/// as slices of the input.
+struct Element<'a> {
+    name: &'a str,
+    attrs: Vec<(&'a str, Cow<'a, str>)>,
+    children: Vec<Element<'a>>,
+    text: Vec<&'a str>,
+    /// Byte offset of the opening `<`.
+    offset: usize,
+}
+
+impl<'a> Element<'a> {
+    fn attr(&self, name: &str) -> Option<&str> {
+        self.attrs
+            .iter()
+            .find(|(k, _)| *k == name)
+            .map(|(_, v)| v.as_ref())
+    }
+
+    fn child(&self, name: &str) -> Option<&Element<'a>> {
+        self.children.iter().find(|c| c.name == name)
+    }
+
+    fn children_named<'s>(&'s self, name: &'s str) -> impl Iterator<Item = &'s Element<'a>> + 's {
+        self.children.iter().filter(move |c| c.name == name)
+    }
+}
+
+struct Document<'a> {
+    root: Element<'a>,
+    /// Every comment body before the root closes, with its offset.
+    comments: Vec<(usize, &'a str)>,
+}
+
+fn find_from(text: &str, from: usize, pat: &str) -> Option<usize> {
+    text.get(from..)?.find(pat).map(|i| from + i)
+}
+
+/// Parse the XML structure. Stops at the end of the root element; rejects
+/// `<AppendedData>` and non-ASCII DataArrays as soon as they are opened.
+fn parse_xml<'a>(cx: &Ctx<'a>) -> Result<Document<'a>, VtuError> {
+    let text = cx.text;
+    let mut pos = if text.starts_with('\u{feff}') { 3 } else { 0 };
+    let mut stack: Vec<Element<'a>> = Vec::new();
+    let mut comments = Vec::new();
+    let mut root = None;
+
+    while root.is_none() {
+        let lt = find_from(text, pos, "<").unwrap_or(text.len());
+        if lt > pos {
+            add_text(cx, &mut stack, pos, &text[pos..lt])?;
+        }
+        if lt == text.len() {
+            break;
+        }
+        let rest = &text[lt..];
+        if rest.starts_with("<!--") {
+            let end = find_from(text, lt + 4, "-->").ok_or_else(|| {
+                cx.truncated(format!("unterminated comment (line {})", cx.line(lt)))
+            })?;
+            comments.push((lt, &text[lt + 4..end]));
+            pos = end + 3;
+        } else if rest.starts_with("<![CDATA[") {
+            let end = find_from(text, lt + 9, "]]>").ok_or_else(|| {
+                cx.truncated(format!("unterminated CDATA section (line {})", cx.line(lt)))
+            })?;
+            add_text(cx, &mut stack, lt, &text[lt + 9..end])?;
+            pos = end + 3;
+        } else if rest.starts_with("<?") {
+            let end = find_from(text, lt + 2, "?>").ok_or_else(|| {
+                cx.truncated(format!(
+                    "unterminated processing instruction (line {})",
+                    cx.line(lt)
+                ))
+            })?;
+            pos = end + 2;
+        } else if rest.starts_with("<!") {
+            // DOCTYPE or similar declaration: skipped.
+            let end = find_from(text, lt + 2, ">").ok_or_else(|| {
+                cx.truncated(format!("unterminated declaration (line {})", cx.line(lt)))
+            })?;
+            pos = end + 1;
+        } else if rest.starts_with("</") {
+            let end = find_from(text, lt + 2, ">").ok_or_else(|| {
+                cx.truncated(format!("unterminated closing tag (line {})", cx.line(lt)))
+            })?;
+            let name = text[lt + 2..end].trim();
+            let Some(el) = stack.pop() else {
+                return Err(cx.err_at(lt, format!("unexpected closing tag </{}>", shorten(name))));
+            };
+            if el.name != name {
+                return Err(cx.err_at(
+                    lt,
+                    format!(
+                        "closing tag </{}> does not match <{}> opened at line {}",
+                        shorten(name),
+                        el.name,
+                        cx.line(el.offset)
+                    ),
+                ));
+            }
+            match stack.last_mut() {
+                Some(parent) => parent.children.push(el),
+                None => root = Some(el),
+            }
+            pos = end + 1;
+        } else {
+            let (el, self_closing, end) = parse_start_tag(cx, lt)?;
+            check_supported(cx, &el)?;
+            if stack.len() >= MAX_DEPTH {
+                return Err(cx.err_at(lt, "elements are nested too deeply"));
+            }
+            if self_closing {
+                match stack.last_mut() {
+                    Some(parent) => parent.children.push(el),
+                    None => root = Some(el),
+                }
+            } else {
+                stack.push(el);
+            }
+            pos = end;
+        }
+    }
+
+    if let Some(open) = stack.last() {
+        return Err(cx.truncated(format!(
+            "<{}> has no closing tag (opened at line {})",
+            open.name,
+            cx.line(open.offset)
+        )));
+    }
+    let root = root
+        .ok_or_else(|| parse_error(cx.path, "no XML root element (empty or not a VTK XML file)"))?;
+    Ok(Document { root, comments })
+}
+
+/// Append character data to the open element; outside the root only
+/// whitespace is allowed.
+fn add_text<'a>(
+    cx: &Ctx<'a>,
+    stack: &mut [Element<'a>],
+    offset: usize,
+    s: &'a str,
+) -> Result<(), VtuError> {
+    match stack.last_mut() {
+        Some(el) => el.text.push(s),
+        None if s.trim().is_empty() => {}
+        None => {
+            return Err(cx.err_at(
+                offset,
+                format!(
+                    "unexpected text outside the root element: '{}'",
+                    shorten(s.trim())
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Parse `<name attr="v" ...>` or `<name .../>` starting at `lt`.
+/// Returns the element, whether it is self-closing, and the offset after `>`.
+fn parse_start_tag<'a>(cx: &Ctx<'a>, lt: usize) -> Result<(Element<'a>, bool, usize), VtuError> {
+    let text = cx.text;
+    let b = text.as_bytes();
+    let len = b.len();
+    let is_space = |c: u8| c.is_ascii_whitespace();
+    // Only ASCII bytes are used as delimiters, so every slice below lies on
+    // UTF-8 character boundaries.
+    let mut i = lt + 1;
+    while i < len && !is_space(b[i]) && b[i] != b'/' && b[i] != b'>' {
+        i += 1;
+    }
+    let name = &text[lt + 1..i];
+    if name.is_empty() {
+        return Err(if i >= len {
+            cx.truncated(format!("unterminated tag (line {})", cx.line(lt)))
+        } else {
+            cx.err_at(lt, "malformed XML: expected a tag name after '<'")
+        });
+    }
+    let truncated = || {
+        cx.truncated(format!(
+            "unterminated tag <{}> (line {})",
+            shorten(name),
+            cx.line(lt)
+        ))
+    };
+    let mut el = Element {
+        name,
+        attrs: Vec::new(),
+        children: Vec::new(),
+        text: Vec::new(),
+        offset: lt,
+    };
+    loop {
+        while i < len && is_space(b[i]) {
+            i += 1;
+        }
+        if i >= len {
+            return Err(truncated());
+        }
+        match b[i] {
+            b'>' => return Ok((el, false, i + 1)),
+            b'/' => {
+                return match b.get(i + 1) {
+                    None => Err(truncated()),
+                    Some(b'>') => Ok((el, true, i + 2)),
+                    Some(_) => {
+                        Err(cx.err_at(i, format!("malformed XML: unexpected '/' in <{name}>")))
+                    }
+                };
+            }
+            _ => {
+                let start = i;
+                while i < len && !is_space(b[i]) && !matches!(b[i], b'=' | b'>' | b'/') {
+                    i += 1;
+                }
+                let attr = &text[start..i];
+                while i < len && is_space(b[i]) {
+                    i += 1;
+                }
+                if i >= len {
+                    return Err(truncated());
+                }
+                if attr.is_empty() || b[i] != b'=' {
+                    return Err(cx.err_at(
+                        start,
+                        format!("malformed XML: expected attribute=\"value\" in <{name}>"),
+                    ));
+                }
+                i += 1;
+                while i < len && is_space(b[i]) {
+                    i += 1;
+                }
+                if i >= len {
+                    return Err(truncated());
+                }
+                let quote = b[i];
+                if quote != b'"' && quote != b'\'' {
+                    return Err(cx.err_at(
+                        i,
+                        format!("malformed XML: value of {attr} in <{name}> is not quoted"),
+                    ));
+                }
+                let value_start = i + 1;
+                let value_end = b[value_start..]
+                    .iter()
+                    .position(|&c| c == quote)
+                    .map(|p| value_start + p)
+                    .ok_or_else(truncated)?;
+                let value = unescape_attr(&text[value_start..value_end]).map_err(|m| {
+                    cx.err_at(value_start, format!("attribute {attr} in <{name}>: {m}"))
+                })?;
+                el.attrs.push((attr, value));
+                i = value_end + 1;
+            }
+        }
+    }
+}
+
+/// Reject encodings this reader cannot handle as soon as their tag opens
+/// (appended data may be raw binary that must not be tokenised).
+fn check_supported(cx: &Ctx<'_>, el: &Element<'_>) -> Result<(), VtuError> {
+    if el.name == "AppendedData" {
+        return Err(cx.err_at(
+            el.offset,
+            "file has an <AppendedData> section; only format=\"ascii\" is supported",
+        ));
+    }
+    if el.name == "DataArray"
+        && let Some(format) = el.attr("format")
+        && format != "ascii"
+    {
+        let name = el.attr("Name").unwrap_or("(unnamed)");
+        return Err(cx.err_at(
+            el.offset,
+            format!(
+                "DataArray '{}' has format=\"{}\"; only format=\"ascii\" is supported",
+                shorten(name),
+                shorten(format)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Resolve entity and character references; literal whitespace controls
+/// become spaces (XML attribute-value normalisation).
+fn unescape_attr(raw: &str) -> Result<Cow<'_, str>, String> {
+    if !raw.contains(['&', '\t', '\n', '\r']) {
+        return Ok(Cow::Borrowed(raw));
+    }
+    let mut out = String::with_capacity(raw.len());
+    let mut rest = raw;
+    while let Some(c) = rest.chars().next() {
+        match c {
+            '\t' | '\n' | '\r' => {
+                out.push(' ');
+                rest = &rest[1..];
+            }
+            '&' => {
+                let semi = rest
+                    .find(';')
+                    .filter(|&p| p <= 12)
+                    .ok_or_else(|| format!("unterminated entity reference '{}'", shorten(rest)))?;
+                let entity = &rest[1..semi];
+                let ch = match entity {
+                    "lt" => Some('<'),
+                    "gt" => Some('>'),
+                    "amp" => Some('&'),
+                    "quot" => Some('"'),
+                    "apos" => Some('\''),
+                    _ => entity
+                        .strip_prefix("#x")
+                        .map(|h| u32::from_str_radix(h, 16))
+                        .or_else(|| entity.strip_prefix('#').map(str::parse::<u32>))
+                        .and_then(Result::ok)
+                        .and_then(char::from_u32),
+                };
+                out.push(ch.ok_or_else(|| format!("unknown entity reference '&{entity};'"))?);
+                rest = &rest[semi + 1..];
+            }
+            _ => {
+                out.push(c);
+                rest = &rest[c.len_utf8()..];
+            }
+        }
+    }
+    Ok(Cow::Owned(out))
+}
+
+// --- VTK structure ----------------------------------------------------------
+
+/// A required non-negative integer attribute of `<Piece>`.
+fn count_attr(cx: &Ctx<'_>, piece: &Element<'_>, name: &str) -> Result<usize, VtuError> {
+    let value = piece
+        .attr(name)
+        .ok_or_else(|| cx.err_at(piece.offset, format!("<Piece> has no {name} attribute")))?;
+    value.trim().parse().map_err(|_| {
+        cx.err_at(
+            piece.offset,
+            format!("<Piece> has invalid {name}=\"{}\"", shorten(value)),
+        )
+    })
+}
+
+/// NumberOfComponents (at least 1), or `default` when absent.
+fn components(
+    cx: &Ctx<'_>,
+    el: &Element<'_>,
+    what: &str,
+    default: usize,
+) -> Result<usize, VtuError> {
+    match el.attr("NumberOfComponents") {
+        None => Ok(default),
+        Some(v) => match v.trim().parse::<usize>() {
+            Ok(n) if n > 0 => Ok(n),
+            _ => Err(cx.err_at(
+                el.offset,
+                format!("{what} has invalid NumberOfComponents=\"{}\"", shorten(v)),
+            )),
+        },
+    }
+}
+
+/// Check the DataArray `type` attribute (if present) against `allowed`.
+fn check_type(
+    cx: &Ctx<'_>,
+    el: &Element<'_>,
+    what: &str,
+    allowed: &[&[&str]],
+) -> Result<(), VtuError> {
+    match el.attr("type") {
+        Some(t) if !allowed.iter().any(|set| set.contains(&t)) => Err(cx.err_at(
+            el.offset,
+            format!("{what} has unsupported type \"{}\"", shorten(t)),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Upper bound on the number of whitespace-separated tokens, used to cap
+/// preallocation (counts in the file are untrusted).
+fn token_bound(el: &Element<'_>) -> usize {
+    el.text.iter().map(|s| s.len()).sum::<usize>() / 2 + 1
+}
+
+fn f64_values(
+    cx: &Ctx<'_>,
+    el: &Element<'_>,
+    what: &str,
+    expected: usize,
+) -> Result<Vec<f64>, VtuError> {
+    let mut out = Vec::with_capacity(expected.min(token_bound(el)));
+    for seg in &el.text {
+        for tok in seg.split_ascii_whitespace() {
+            let v = tok.parse::<f64>().map_err(|_| {
+                cx.err_at(
+                    cx.offset_of(tok),
+                    format!("{what}: invalid number '{}'", shorten(tok)),
+                )
+            })?;
+            out.push(v);
+        }
+    }
+    Ok(out)
+}
+
+fn int_values(
+    cx: &Ctx<'_>,
+    el: &Element<'_>,
+    what: &str,
+    expected: usize,
+) -> Result<Vec<usize>, VtuError> {
+    let mut out = Vec::with_capacity(expected.min(token_bound(el)));
+    for seg in &el.text {
+        for tok in seg.split_ascii_whitespace() {
+            let v = tok.parse::<usize>().map_err(|_| {
+                let problem = if tok.parse::<i64>().is_ok() {
+                    "negative value"
+                } else {
+                    "invalid integer"
+                };
+                cx.err_at(
+                    cx.offset_of(tok),
+                    format!("{what}: {problem} '{}'", shorten(tok)),
+                )
+            })?;
+            out.push(v);
+        }
+    }
+    Ok(out)
+}
+
+fn read_points(
+    cx: &Ctx<'_>,
+    piece: &Element<'_>,
+    n_points: usize,
+) -> Result<Vec<[f64; 3]>, VtuError> {
+    let points = piece
+        .child("Points")
+        .ok_or_else(|| cx.err_at(piece.offset, "<Piece> has no <Points> element"))?;
+    let arr = points
+        .child("DataArray")
+        .ok_or_else(|| cx.err_at(points.offset, "<Points> has no <DataArray>"))?;
+    check_type(cx, arr, "Points", &[FLOAT_TYPES, INT_TYPES])?;
+    let comps = components(cx, arr, "Points", 3)?;
+    if comps != 3 {
+        return Err(cx.err_at(
+            arr.offset,
+            format!("Points has {comps} components, expected 3"),
+        ));
+    }
+    let expected = n_points
+        .checked_mul(3)
+        .ok_or_else(|| cx.err_at(piece.offset, "NumberOfPoints is too large"))?;
+    let values = f64_values(cx, arr, "Points", expected)?;
+    if values.len() != expected {
+        return Err(cx.err_at(
+            arr.offset,
+            format!(
+                "Points has {} values, expected {expected} (NumberOfPoints={n_points} x 3)",
+                values.len()
+            ),
+        ));
+    }
+    let mut out = Vec::with_capacity(n_points);
+    for (i, c) in values.chunks_exact(3).enumerate() {
+        if let Some(bad) = c.iter().find(|v| !v.is_finite()) {
+            return Err(cx.err_at(
+                arr.offset,
+                format!("point {i} has a non-finite coordinate ({bad})"),
+            ));
+        }
+        out.push([c[0], c[1], c[2]]);
+    }
+    Ok(out)
+}
+
+fn cell_type_name(t: usize) -> &'static str {
+    match t {
+        1 => "vertex",
+        2 => "poly-vertex",
+        3 => "line",
+        4 => "poly-line",
+        5 => "triangle",
+        6 => "triangle strip",
+        7 => "polygon",
+        8 => "pixel",
+        9 => "quad",
+        10 => "tetra",
+        11 => "voxel",
+        12 => "hexahedron",
+        13 => "wedge",
+        14 => "pyramid",
+        21 => "quadratic edge",
+        22 => "quadratic triangle",
+        23 => "quadratic quad",
+        24 => "quadratic tetra",
+        25 => "quadratic hexahedron",
+        42 => "polyhedron",
+        _ => "unknown",
+    }
+}
+
+fn read_cells(
+    cx: &Ctx<'_>,
+    piece: &Element<'_>,
+    n_points: usize,
+    n_cells: usize,
+) -> Result<Vec<[usize; 3]>, VtuError> {
+    let Some(cells) = piece.child("Cells") else {
+        if n_cells == 0 {
+            return Ok(Vec::new());
+        }
+        return Err(cx.err_at(piece.offset, "<Piece> has no <Cells> element"));
+    };
+    let array = |name: &str| {
+        let arr = cells
+            .children_named("DataArray")
+            .find(|a| a.attr("Name") == Some(name))
+            .ok_or_else(|| cx.err_at(cells.offset, format!("<Cells> has no '{name}' DataArray")))?;
+        check_type(cx, arr, &format!("Cells '{name}'"), &[INT_TYPES])?;
+        Ok::<_, VtuError>(arr)
+    };
+    let conn_el = array("connectivity")?;
+    let offsets_el = array("offsets")?;
+    let types_el = array("types")?;
+    let conn = int_values(cx, conn_el, "connectivity", n_cells.saturating_mul(3))?;
+    let mut offsets = int_values(cx, offsets_el, "offsets", n_cells)?;
+    let types = int_values(cx, types_el, "types", n_cells)?;
+
+    if types.len() != n_cells {
+        return Err(cx.err_at(
+            types_el.offset,
+            format!(
+                "'types' has {} values, expected {n_cells} (NumberOfCells)",
+                types.len()
+            ),
+        ));
+    }
+    // Tolerate a leading 0 (offsets given as n+1 fence posts).
+    if offsets.len() == n_cells + 1 && offsets.first() == Some(&0) {
+        offsets.remove(0);
+    }
+    if offsets.len() != n_cells {
+        return Err(cx.err_at(
+            offsets_el.offset,
+            format!(
+                "'offsets' has {} values, expected {n_cells} (NumberOfCells)",
+                offsets.len()
+            ),
+        ));
+    }
+    if let Some((i, &t)) = types.iter().enumerate().find(|&(_, &t)| t != VTK_TRIANGLE) {
+        return Err(cx.err_at(
+            types_el.offset,
+            format!(
+                "cell {i} has VTK cell type {t} ({}); only triangles (type {VTK_TRIANGLE}) are supported",
+                cell_type_name(t)
+            ),
+        ));
+    }
+
+    let mut triangles = Vec::with_capacity(n_cells);
+    let mut start = 0usize;
+    for (i, &end) in offsets.iter().enumerate() {
+        if end < start || end - start != 3 {
+            return Err(cx.err_at(
+                offsets_el.offset,
+                format!("cell {i}: offsets {start}..{end} do not describe 3 vertices"),
+            ));
+        }
+        let Some(ids) = conn.get(start..end) else {
+            return Err(cx.err_at(
+                conn_el.offset,
+                format!(
+                    "cell {i}: offset {end} exceeds connectivity length {}",
+                    conn.len()
+                ),
+            ));
+        };
+        if let Some(&v) = ids.iter().find(|&&v| v >= n_points) {
+            return Err(cx.err_at(
+                conn_el.offset,
+                format!("cell {i} references point {v}, but NumberOfPoints is {n_points}"),
+            ));
+        }
+        triangles.push([ids[0], ids[1], ids[2]]);
+        start = end;
+    }
+    if start != conn.len() {
+        return Err(cx.err_at(
+            conn_el.offset,
+            format!(
+                "'connectivity' has {} values, but offsets end at {start}",
+                conn.len()
+            ),
+        ));
+    }
+    Ok(triangles)
+}
+
+/// The DataArrays of a `<PointData>` or `<CellData>` section.
+fn read_data_arrays(
+    cx: &Ctx<'_>,
+    section: Option<&Element<'_>>,
+    kind: &str,
+    count: usize,
+    unit: &str,
+) -> Result<Vec<DataArray>, VtuError> {
+    let Some(section) = section else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::new();
+    for arr in section.children_named("DataArray") {
+        let name = arr.attr("Name").ok_or_else(|| {
+            cx.err_at(
+                arr.offset,
+                format!("{kind} data array has no Name attribute"),
+            )
+        })?;
+        let what = format!("{kind} data '{}'", shorten(name));
+        check_type(cx, arr, &what, &[FLOAT_TYPES, INT_TYPES])?;
+        let comps = components(cx, arr, &what, 1)?;
+        let expected = count
+            .checked_mul(comps)
+            .ok_or_else(|| cx.err_at(arr.offset, format!("{what} is too large")))?;
+        let values = f64_values(cx, arr, &what, expected)?;
+        if values.len() != expected {
+            return Err(cx.err_at(
+                arr.offset,
+                format!(
+                    "{what} has {} values, expected {expected} ({count} {unit} x {comps} components)",
+                    values.len()
+                ),
+            ));
+        }
+        out.push(DataArray {
+            name: name.to_string(),
+            components: comps,
+            values,
+        });
+    }
+    Ok(out)
+}
+
+/// Metadata from `<!-- ridgesim:key=value -->` comments, in file order.
+fn read_metadata(
+    cx: &Ctx<'_>,
+    comments: &[(usize, &str)],
+) -> Result<Vec<(String, String)>, VtuError> {
+    let mut out = Vec::new();
+    for &(offset, body) in comments {
+        let body = body.trim_matches(|c: char| c.is_ascii_whitespace());
+        let Some(entry) = body.strip_prefix(META_PREFIX) else {
+            continue;
+        };
+        let (key, value) = entry.split_once('=').ok_or_else(|| {
+            cx.err_at(
+                offset,
+                "malformed metadata comment (expected 'ridgesim:key=value')",
+            )
+        })?;
+        let key = unescape_meta(key).map_err(|m| cx.err_at(offset, m))?;
+        let value = unescape_meta(value).map_err(|m| cx.err_at(offset, m))?;
+        out.push((key, value));
+    }
+    Ok(out)
+}

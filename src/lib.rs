@@ -1,0 +1,11 @@
+//! ridgesim: stretching ridges in thin elastic sheets, their response to load and their buckling.
+//! The model is pinned down in MODEL.md (kept beside the project); module docs cite its sections.
+
+pub mod energy;
+pub mod error;
+pub mod geometry;
+pub mod io;
+pub mod mesh;
+pub mod sheet;
+pub mod vec3;
+pub mod solve;

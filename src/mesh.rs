@@ -1,0 +1,409 @@
+//! The graded triangular mesh of the material domain (MODEL.md §3).
+//!
+//! Each quadrant of the sheet is a tensor grid u = ±(½ − w_k), v = ±f·w_j with j ≤ k (clipped
+//! exactly to the sheet edge), the same 1-D grading w in both directions, f = 2·c (c = |v| of the
+//! far corners). Every cell is split along the diagonal parallel to the nearest sheet edge, so the
+//! ridge-line, the bisector and the four sheet edges are mesh lines and the mesh is mirror
+//! symmetric about u = 0 and v = 0.
+//!
+//! The 1-D grading is geometric near w = 0 and uniform far from it: the spacing function is
+//! s(w) = min(s_min + β w, s_max). Linear growth is what a cone needs (its curvature falls off as
+//! 1/distance from the vertex) and what the ridge's cross-section needs at every λ; the number of
+//! points grows only logarithmically as λ → 0. s_min is the vertex floor of MODEL.md §3
+//! (≈ 0.4 h, never below 0.3 h); β = 0.45/N and s_max = 0.06/N for resolution N, so neighbouring
+//! spacings differ by at most a factor 1 + β ≤ 1.45.
+
+use crate::error::InputError;
+use crate::geometry::{Flanks, RidgeGeometry, SheetEdge};
+
+/// A triangle mesh in material coordinates; triangles are counter-clockwise.
+#[derive(Clone, Debug)]
+pub struct Mesh {
+    pub material: Vec<[f64; 2]>,
+    pub triangles: Vec<[usize; 3]>,
+}
+
+/// The 1-D grading for one resolution and one thickness.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grading {
+    /// Finest spacing (at w = 0), before the final rescaling to an integer number of cells.
+    pub s_min: f64,
+    /// Growth rate of the spacing with distance.
+    pub beta: f64,
+    /// Coarsest spacing.
+    pub s_max: f64,
+}
+
+/// Physical thickness h = sqrt(12(1 − ν²)) λ X (MODEL.md §1).
+pub fn thickness(lambda: f64, nu: f64) -> f64 {
+    (12.0 * (1.0 - nu * nu)).sqrt() * lambda
+}
+
+impl Grading {
+    /// MODEL.md §3: the vertex floor ≈ 0.4 h (never below 0.3 h); finer only where the ridge
+    /// width λ^{1/3}/20 asks for it and the floor allows.
+    pub fn new(lambda: f64, nu: f64, resolution: u32) -> Grading {
+        let h = thickness(lambda, nu);
+        let across_ridge = lambda.cbrt() / 20.0;
+        // Target for the first cell; 0.32 h leaves room for the rescaling in `points`.
+        let first_cell = (0.4 * h).min(across_ridge).max(0.32 * h);
+        let n = resolution as f64;
+        let beta = 0.45 / n;
+        // Within the first cell the spacing grows by e^β; start lower so the cell is on target.
+        let s_min = first_cell * beta / beta.exp_m1();
+        let s_max = (0.06 / n).max(first_cell);
+        Grading { s_min, beta, s_max }
+    }
+
+    /// Φ(w) = ∫₀ʷ dw'/s(w'), the number of cells up to w.
+    fn cells_to(&self, w: f64) -> f64 {
+        let wc = (self.s_max - self.s_min) / self.beta;
+        if w <= wc {
+            (1.0 + self.beta * w / self.s_min).ln() / self.beta
+        } else {
+            (1.0 + self.beta * wc / self.s_min).ln() / self.beta + (w - wc) / self.s_max
+        }
+    }
+
+    /// Inverse of [`Grading::cells_to`].
+    fn position_at(&self, phi: f64) -> f64 {
+        let wc = (self.s_max - self.s_min) / self.beta;
+        let phic = self.cells_to(wc);
+        if phi <= phic {
+            self.s_min * ((self.beta * phi).exp() - 1.0) / self.beta
+        } else {
+            wc + (phi - phic) * self.s_max
+        }
+    }
+
+    /// Points 0 = w₀ < … < w_M = ½, M = ⌈Φ(½)⌉, placed at equal steps of Φ.
+    pub fn points(&self) -> Vec<f64> {
+        let total = self.cells_to(0.5);
+        let m = (total.ceil() as usize).max(2);
+        let mut w: Vec<f64> = (0..=m).map(|k| self.position_at(total * k as f64 / m as f64)).collect();
+        w[0] = 0.0;
+        w[m] = 0.5;
+        w
+    }
+}
+
+/// What makes a mesh: the ridge geometry, the thickness and one resolution knob.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshSpec {
+    pub lambda: f64,
+    pub nu: f64,
+    pub flanks: Flanks,
+    pub resolution: u32,
+}
+
+/// Which sheet edges a node of the ridge mesh lies on (none, one, or two at a corner).
+pub type NodeEdges = Vec<SheetEdge>;
+
+/// A ridge mesh with the bookkeeping the sheet needs.
+#[derive(Clone, Debug)]
+pub struct RidgeMesh {
+    pub mesh: Mesh,
+    /// Sheet edges each node lies on.
+    pub node_edges: Vec<NodeEdges>,
+    /// Node index of vertex A (u = −½) and B (u = +½).
+    pub vertex_nodes: [usize; 2],
+    /// Nodes on the ridge-line v = 0, ordered from A to B.
+    pub ridge_line: Vec<usize>,
+    /// Nodes on the bisector u = 0, ordered from C− to C+.
+    pub bisector: Vec<usize>,
+    /// The 1-D grading points w_k.
+    pub grading: Vec<f64>,
+}
+
+impl MeshSpec {
+    pub fn validate(&self) -> Result<(), InputError> {
+        crate::error::positive("lambda", self.lambda)?;
+        if self.lambda > 0.1 {
+            return Err(InputError::new("lambda", format!("got {}, allowed 0 < lambda ≤ 0.1", self.lambda)));
+        }
+        if self.lambda < 1e-8 {
+            return Err(InputError::new("lambda", format!("got {}, allowed lambda ≥ 1e-8", self.lambda)));
+        }
+        crate::error::in_range("nu", self.nu, -0.99, 0.499)?;
+        if self.resolution < 1 || self.resolution > 64 {
+            return Err(InputError::new(
+                "resolution",
+                format!("got {}, allowed 1 ≤ resolution ≤ 64", self.resolution),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Build the graded ridge mesh.
+    pub fn build(&self) -> Result<RidgeMesh, InputError> {
+        self.validate()?;
+        let w = Grading::new(self.lambda, self.nu, self.resolution).points();
+        Ok(ridge_mesh(&w, self.flanks))
+    }
+}
+
+/// The diamond grid |iu| + |iv| ≤ M on the 1-D grading `w` (w₀ = 0, w_M = ½).
+pub fn ridge_mesh(w: &[f64], flanks: Flanks) -> RidgeMesh {
+    let m = (w.len() - 1) as i64;
+    let f = 2.0 * flanks.corner_v();
+    let coord_u = |iu: i64| iu.signum() as f64 * (0.5 - w[(m - iu.abs()) as usize]);
+    let coord_v = |iv: i64| iv.signum() as f64 * f * w[iv.unsigned_abs() as usize];
+    let inside = |iu: i64, iv: i64| iu.abs() + iv.abs() <= m;
+    let width = (2 * m + 1) as usize;
+    let mut index = vec![usize::MAX; width * width];
+    let key = |iu: i64, iv: i64| ((iu + m) as usize) * width + (iv + m) as usize;
+    let mut material = Vec::new();
+    let mut node_edges = Vec::new();
+    for iu in -m..=m {
+        let span = m - iu.abs();
+        for iv in -span..=span {
+            index[key(iu, iv)] = material.len();
+            material.push([coord_u(iu), coord_v(iv)]);
+            let mut edges = Vec::new();
+            if iu.abs() + iv.abs() == m {
+                let su: &[i8] = if iu == 0 { &[-1, 1] } else if iu < 0 { &[-1] } else { &[1] };
+                let sv: &[i8] = if iv == 0 { &[-1, 1] } else if iv < 0 { &[-1] } else { &[1] };
+                for &a in su {
+                    for &b in sv {
+                        edges.push(SheetEdge { vertex_side: a, flank_side: b });
+                    }
+                }
+            }
+            node_edges.push(edges);
+        }
+    }
+    let mut triangles = Vec::new();
+    for iu in -m..m {
+        for iv in -m..m {
+            let su = if iu >= 0 { 1 } else { -1 };
+            let sv = if iv >= 0 { 1 } else { -1 };
+            let c00 = (iu, iv);
+            let c10 = (iu + 1, iv);
+            let c01 = (iu, iv + 1);
+            let c11 = (iu + 1, iv + 1);
+            // Diagonal parallel to the quadrant's sheet edge, direction (−su, sv) in index space.
+            let tris = if su * sv < 0 { [[c00, c10, c11], [c00, c11, c01]] } else { [[c00, c10, c01], [c10, c11, c01]] };
+            for t in tris {
+                if t.iter().all(|&(a, b)| inside(a, b)) {
+                    triangles.push([index[key(t[0].0, t[0].1)], index[key(t[1].0, t[1].1)], index[key(t[2].0, t[2].1)]]);
+                }
+            }
+        }
+    }
+    let ridge_line = (-m..=m).map(|iu| index[key(iu, 0)]).collect();
+    let bisector = (-m..=m).map(|iv| index[key(0, iv)]).collect();
+    let vertex_nodes = [index[key(-m, 0)], index[key(m, 0)]];
+    RidgeMesh { mesh: Mesh { material, triangles }, node_edges, vertex_nodes, ridge_line, bisector, grading: w.to_vec() }
+}
+
+/// Signed area of a material triangle (positive when counter-clockwise).
+pub fn signed_area(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+    0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
+}
+
+/// Mesh statistics for reports (issue 2).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct MeshQuality {
+    pub nodes: usize,
+    pub triangles: usize,
+    /// Shortest and longest edge.
+    pub min_spacing: f64,
+    pub max_spacing: f64,
+    /// Largest ratio of linear sizes sqrt(area) of two triangles sharing an edge.
+    pub worst_neighbour_ratio: f64,
+    pub min_area: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum MeshError {
+    /// A triangle with non-positive area (inverted or degenerate), by index.
+    Degenerate { triangle: usize, area: f64 },
+    BadIndex { triangle: usize },
+    /// An edge shared by more than two triangles.
+    NonManifold { a: usize, b: usize },
+}
+
+impl std::fmt::Display for MeshError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MeshError::Degenerate { triangle, area } => {
+                write!(f, "triangle {triangle} is inverted or degenerate (signed material area {area:e})")
+            }
+            MeshError::BadIndex { triangle } => write!(f, "triangle {triangle} refers to a node that does not exist"),
+            MeshError::NonManifold { a, b } => write!(f, "edge {a}–{b} is shared by more than two triangles"),
+        }
+    }
+}
+impl std::error::Error for MeshError {}
+
+impl Mesh {
+    /// Reject inverted, degenerate or out-of-range triangles.
+    pub fn check(&self) -> Result<(), MeshError> {
+        let scale = self.material.iter().fold(0.0f64, |s, p| s.max(p[0].abs()).max(p[1].abs())).max(1e-300);
+        for (t, tri) in self.triangles.iter().enumerate() {
+            if tri.iter().any(|&i| i >= self.material.len()) || tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
+                return Err(MeshError::BadIndex { triangle: t });
+            }
+            let a = signed_area(self.material[tri[0]], self.material[tri[1]], self.material[tri[2]]);
+            if !(a > 1e-14 * scale * scale) {
+                return Err(MeshError::Degenerate { triangle: t, area: a });
+            }
+        }
+        Ok(())
+    }
+
+    /// Map from each undirected edge (low, high) to the triangles on either side.
+    pub fn edge_triangles(&self) -> Result<std::collections::HashMap<(usize, usize), Vec<usize>>, MeshError> {
+        let mut map: std::collections::HashMap<(usize, usize), Vec<usize>> = std::collections::HashMap::new();
+        for (t, tri) in self.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);
+                let e = (a.min(b), a.max(b));
+                let list = map.entry(e).or_default();
+                list.push(t);
+                if list.len() > 2 {
+                    return Err(MeshError::NonManifold { a: e.0, b: e.1 });
+                }
+            }
+        }
+        Ok(map)
+    }
+
+    pub fn quality(&self) -> MeshQuality {
+        let mut min_spacing = f64::INFINITY;
+        let mut max_spacing = 0.0f64;
+        let mut min_area = f64::INFINITY;
+        let areas: Vec<f64> = self
+            .triangles
+            .iter()
+            .map(|t| signed_area(self.material[t[0]], self.material[t[1]], self.material[t[2]]))
+            .collect();
+        for (t, tri) in self.triangles.iter().enumerate() {
+            min_area = min_area.min(areas[t]);
+            for k in 0..3 {
+                let (a, b) = (self.material[tri[k]], self.material[tri[(k + 1) % 3]]);
+                let l = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+                min_spacing = min_spacing.min(l);
+                max_spacing = max_spacing.max(l);
+            }
+        }
+        let mut worst = 1.0f64;
+        if let Ok(edges) = self.edge_triangles() {
+            for list in edges.values() {
+                if list.len() == 2 {
+                    let r = (areas[list[0]] / areas[list[1]]).abs().sqrt();
+                    worst = worst.max(r.max(1.0 / r));
+                }
+            }
+        }
+        MeshQuality {
+            nodes: self.material.len(),
+            triangles: self.triangles.len(),
+            min_spacing,
+            max_spacing,
+            worst_neighbour_ratio: worst,
+            min_area,
+        }
+    }
+
+    /// Lumped material area per node: a third of the area of each incident triangle.
+    pub fn lumped_areas(&self) -> Vec<f64> {
+        let mut a = vec![0.0; self.material.len()];
+        for t in &self.triangles {
+            let area = signed_area(self.material[t[0]], self.material[t[1]], self.material[t[2]]);
+            for &i in t {
+                a[i] += area / 3.0;
+            }
+        }
+        a
+    }
+}
+
+/// The dihedral angle does not change the material mesh, only its embedding; kept here so the
+/// summary of `ridgesim mesh` can report both.
+pub fn describe(spec: &MeshSpec, geometry: &RidgeGeometry) -> String {
+    format!(
+        "λ = {:e}, dihedral {}°, {} flanks, resolution {}",
+        spec.lambda,
+        geometry.dihedral_deg,
+        spec.flanks.name(),
+        spec.resolution
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(lambda: f64, resolution: u32, flanks: Flanks) -> MeshSpec {
+        MeshSpec { lambda, nu: 1.0 / 3.0, flanks, resolution }
+    }
+
+    #[test]
+    fn mesh_is_valid_symmetric_and_resolves_the_ridge() {
+        for &lambda in &[1e-2, 1e-3, 1e-4, 1e-5, 1e-6] {
+            let rm = spec(lambda, 1, Flanks::Short).build().unwrap();
+            let m = &rm.mesh;
+            m.check().unwrap();
+            let q = m.quality();
+            assert!(q.nodes <= 2200, "λ = {lambda}: {} nodes at resolution 1", q.nodes);
+            assert!(q.worst_neighbour_ratio <= 1.5, "λ = {lambda}: ratio {}", q.worst_neighbour_ratio);
+            let h = thickness(lambda, 1.0 / 3.0);
+            // Vertex floor (MODEL.md §3) and the issue's across-ridge requirement.
+            assert!(q.min_spacing >= 0.29 * h && q.min_spacing <= 0.41 * h, "λ = {lambda}: {} vs h {h}", q.min_spacing);
+            let mid = rm.bisector[rm.bisector.len() / 2];
+            let next = rm.bisector[rm.bisector.len() / 2 + 1];
+            let across = m.material[next][1] - m.material[mid][1];
+            if lambda <= 1.2e-2 {
+                assert!(across <= lambda.cbrt() / 20.0 * 1.0001, "λ = {lambda}: across {across}");
+            }
+            // Mirror symmetry about u = 0 and v = 0: every reflected node is a node.
+            let mut set = std::collections::HashSet::new();
+            for p in &m.material {
+                set.insert(((p[0] * 1e12).round() as i64, (p[1] * 1e12).round() as i64));
+            }
+            for p in &m.material {
+                assert!(set.contains(&((-p[0] * 1e12).round() as i64, (p[1] * 1e12).round() as i64)));
+                assert!(set.contains(&((p[0] * 1e12).round() as i64, (-p[1] * 1e12).round() as i64)));
+            }
+            // Total area is that of the square |u| + |v| ≤ ½.
+            let area: f64 = m.lumped_areas().iter().sum();
+            assert!((area - 0.5).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn long_flanks_cover_the_kite() {
+        let rm = spec(1e-3, 1, Flanks::Long).build().unwrap();
+        rm.mesh.check().unwrap();
+        let area: f64 = rm.mesh.lumped_areas().iter().sum();
+        assert!((area - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn node_count_grows_with_resolution() {
+        let a = spec(1e-3, 1, Flanks::Short).build().unwrap().mesh.material.len();
+        let b = spec(1e-3, 2, Flanks::Short).build().unwrap().mesh.material.len();
+        assert!(b > 2 * a);
+    }
+
+    #[test]
+    fn bad_specs_name_the_field() {
+        for (s, field) in [
+            (spec(0.0, 1, Flanks::Short), "lambda"),
+            (spec(-1e-3, 1, Flanks::Short), "lambda"),
+            (spec(f64::NAN, 1, Flanks::Short), "lambda"),
+            (spec(1e-3, 0, Flanks::Short), "resolution"),
+        ] {
+            assert_eq!(s.build().unwrap_err().field, field);
+        }
+    }
+
+    #[test]
+    fn degenerate_triangles_are_rejected() {
+        let m = Mesh { material: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], triangles: vec![[0, 1, 2]] };
+        assert!(matches!(m.check(), Err(MeshError::Degenerate { .. })));
+        let m = Mesh { material: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], triangles: vec![[0, 2, 1]] };
+        assert!(matches!(m.check(), Err(MeshError::Degenerate { .. })));
+    }
+}

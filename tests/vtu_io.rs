@@ -1,0 +1,463 @@
+//! Round-trip and robustness tests for the VTK XML (.vtu) reader/writer.
+
+use ridgesim::io::vtu::*;
+use ridgesim::io::write_atomic;
+use std::path::PathBuf;
+
+/// A fresh, empty scratch directory for one test.
+fn scratch_dir(test: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("vtu_io_{test}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch dir");
+    dir
+}
+
+/// Awkward but exactly representable-on-round-trip values.
+const TRICKY: [f64; 12] = [
+    1e-300,
+    -0.1,
+    1.0 / 3.0,
+    -0.0,
+    5e-324,
+    f64::MAX,
+    f64::MIN_POSITIVE,
+    1e16,
+    -123456789.12345679,
+    2.0 / 3.0e10,
+    0.1 + 0.2,
+    1e-5,
+];
+
+fn array(name: &str, components: usize, count: usize, seed: usize) -> DataArray {
+    let values = (0..count * components)
+        .map(|i| TRICKY[(i + seed) % TRICKY.len()] * if i % 2 == 0 { 1.0 } else { -7.0 })
+        .collect();
+    DataArray {
+        name: name.to_string(),
+        components,
+        values,
+    }
+}
+
+/// Two triangles sharing an edge, with data of 1, 2, 3 and 9 components.
+fn sample_mesh() -> VtuMesh {
+    let mut mesh = VtuMesh {
+        points: vec![
+            [0.0, 0.0, 0.0],
+            [1.0, -0.1, 1e-300],
+            [1.0 / 3.0, 1.0, -0.0],
+            [-5e-324, 2.5, f64::MAX],
+        ],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        ..Default::default()
+    };
+    for (k, comps) in [1, 2, 3, 9].into_iter().enumerate() {
+        mesh.point_data
+            .push(array(&format!("p{comps}"), comps, 4, k));
+        mesh.cell_data
+            .push(array(&format!("c{comps}"), comps, 2, k + 5));
+    }
+    mesh.point_data
+        .push(array("name with \"quotes\" & <tags>", 1, 4, 3));
+    mesh.metadata = vec![
+        (
+            "config".to_string(),
+            "{\n  \"name\": \"a--b -->\",\n  \"load\": \"100%\",\n  \"path\": \"C:\\\\x\",\r\n  \"t\": \"\ttab\", \"%41\": \"-\"\n}"
+                .to_string(),
+        ),
+        ("version".to_string(), "0.1.0-dev".to_string()),
+        ("".to_string(), "".to_string()),
+        (
+            "key = with spaces".to_string(),
+            "  padded value  ".to_string(),
+        ),
+        ("unicode π".to_string(), "≈ 3.14 — ü ✓".to_string()),
+        ("version".to_string(), "duplicate keys keep order".to_string()),
+    ];
+    mesh
+}
+
+/// Equality including the sign of zero (assert_eq treats -0.0 == 0.0).
+fn assert_bit_equal(a: &VtuMesh, b: &VtuMesh) {
+    assert_eq!(a, b);
+    let bits = |m: &VtuMesh| -> Vec<u64> {
+        m.points
+            .iter()
+            .flatten()
+            .chain(m.point_data.iter().flat_map(|d| &d.values))
+            .chain(m.cell_data.iter().flat_map(|d| &d.values))
+            .map(|v| v.to_bits())
+            .collect()
+    };
+    assert_eq!(bits(a), bits(b));
+}
+
+fn parse_err(text: &str) -> String {
+    match parse(text, "mesh.vtu") {
+        Ok(_) => panic!("expected an error for:\n{text}"),
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(
+                msg.starts_with("mesh.vtu: "),
+                "message must name the file: {msg}"
+            );
+            assert!(!msg.contains('\n'), "message must be one line: {msg}");
+            msg
+        }
+    }
+}
+
+/// A ParaView-style ASCII file with replaceable parts.
+fn paraview_file(points: &str, conn: &str, offsets: &str, types: &str) -> String {
+    format!(
+        r#"<?xml version="1.0"?>
+<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">
+  <!--This file was created by some tool-->
+  <UnstructuredGrid>
+    <FieldData>
+      <DataArray type="Float64" Name="TimeValue" NumberOfTuples="1" format="ascii" RangeMin="0" RangeMax="0">
+        0
+      </DataArray>
+    </FieldData>
+    <Piece NumberOfPoints="4"                    NumberOfCells="2"                   >
+      <PointData Scalars='height'>
+        <DataArray format='ascii' Name='height' type='Float32' RangeMin="0" RangeMax="1">
+          0 0.5 1 0.25
+        </DataArray>
+        <DataArray type="Float32" Name="Normals" NumberOfComponents="3" format="ascii">
+          0 0 1 0 0 1
+          0 0 1 0 0 1
+        </DataArray>
+      </PointData>
+      <CellData>
+        <DataArray type="Int32" Name="material" format="ascii" RangeMin="1" RangeMax="2">
+          1 2
+        </DataArray>
+      </CellData>
+      <Points>
+        <DataArray type="Float32" Name="Points" NumberOfComponents="3" format="ascii" RangeMin="0" RangeMax="1.4142135624">
+          <InformationKey name="L2_NORM_RANGE" location="vtkDataArray" length="2">
+            <Value index="0">
+              0
+            </Value>
+            <Value index="1">
+              1.4142135624
+            </Value>
+          </InformationKey>
+          {points}
+        </DataArray>
+      </Points>
+      <Cells>
+        <DataArray type="Int64" Name="connectivity" format="ascii" RangeMin="0" RangeMax="3">
+          {conn}
+        </DataArray>
+        <DataArray type="Int64" Name="offsets" format="ascii" RangeMin="3" RangeMax="6">
+          {offsets}
+        </DataArray>
+        <DataArray type="UInt8" Name="types" format="ascii" RangeMin="5" RangeMax="5">
+          {types}
+        </DataArray>
+      </Cells>
+    </Piece>
+  </UnstructuredGrid>
+</VTKFile>
+"#
+    )
+}
+
+const GOOD_POINTS: &str = "0 0 0 1 0 0\n          1 1 0 0 1 0";
+
+#[test]
+fn round_trip_is_exact() {
+    let dir = scratch_dir("round_trip");
+    let path = dir.join("mesh.vtu");
+    let mesh = sample_mesh();
+    write_vtu(&path, &mesh).expect("write");
+    let back = read_vtu(&path).expect("read");
+    assert_bit_equal(&mesh, &back);
+
+    // The string API agrees with the file API.
+    let text = to_string(&mesh);
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+    assert_bit_equal(&mesh, &parse(&text, "mesh.vtu").expect("parse"));
+
+    // Comments stay well-formed XML: no "--" inside, one line each.
+    for line in text.lines().filter(|l| l.starts_with("<!--")) {
+        let body = &line[4..line.len() - 3];
+        assert!(line.ends_with("-->") && !body.contains("--"), "{line}");
+    }
+    assert_eq!(back.point_array("p9").map(|a| a.components), Some(9));
+    assert_eq!(back.cell_array("c2").map(|a| a.values.len()), Some(4));
+    assert!(back.point_array("missing").is_none());
+
+    // An empty mesh round-trips too.
+    let empty = VtuMesh::default();
+    assert_eq!(parse(&to_string(&empty), "e.vtu").expect("empty"), empty);
+}
+
+#[test]
+fn reads_paraview_style_file() {
+    let text = paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "3 6", "5 5");
+    let mesh = parse(&text, "pv.vtu").expect("parse ParaView file");
+    assert_eq!(mesh.points[2], [1.0, 1.0, 0.0]);
+    assert_eq!(mesh.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+    let height = mesh.point_array("height").expect("height");
+    assert_eq!((height.components, height.values.len()), (1, 4));
+    assert_eq!(mesh.point_array("Normals").map(|a| a.components), Some(3));
+    assert_eq!(
+        mesh.cell_array("material").map(|a| a.values.clone()),
+        Some(vec![1.0, 2.0])
+    );
+    assert!(mesh.metadata.is_empty());
+
+    // Int32 cell arrays, CRLF line endings, offsets with a leading 0.
+    let text = paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "0 3 6", "5 5")
+        .replace("Int64", "Int32")
+        .replace('\n', "\r\n");
+    assert_eq!(parse(&text, "pv.vtu").expect("variant").triangles.len(), 2);
+}
+
+#[test]
+fn every_truncation_is_an_error() {
+    let text = to_string(&sample_mesh());
+    let end = text.trim_end().len();
+    let mut saw_piece_message = false;
+    for cut in (0..end).filter(|&c| text.is_char_boundary(c)) {
+        let msg = parse_err(&text[..cut]);
+        saw_piece_message |= msg.contains("truncated file: <Piece> has no closing tag");
+    }
+    assert!(saw_piece_message);
+
+    // Through the file API as well.
+    let dir = scratch_dir("truncated");
+    let path = dir.join("half.vtu");
+    std::fs::write(&path, &text[..text.len() / 2]).unwrap();
+    let err = read_vtu(&path).expect_err("truncated file must fail");
+    assert!(err.to_string().contains("truncated file"), "{err}");
+}
+
+#[test]
+fn binary_and_appended_formats_are_rejected() {
+    let text = paraview_file("AAAAAAAAAAA=", "0 1 2 0 2 3", "3 6", "5 5").replace(
+        r#"NumberOfComponents="3" format="ascii" RangeMin="0""#,
+        r#"NumberOfComponents="3" format="binary" RangeMin="0""#,
+    );
+    let msg = parse_err(&text);
+    assert!(msg.contains("only format=\"ascii\" is supported"), "{msg}");
+
+    // Appended raw data (not valid UTF-8) through the file API.
+    let dir = scratch_dir("appended");
+    let path = dir.join("appended.vtu");
+    let mut bytes = br#"<?xml version="1.0"?>
+<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">
+  <UnstructuredGrid>
+    <Piece NumberOfPoints="1" NumberOfCells="0">
+      <Points>
+        <DataArray type="Float64" NumberOfComponents="3" format="appended" offset="0"/>
+      </Points>
+    </Piece>
+  </UnstructuredGrid>
+  <AppendedData encoding="raw">
+   _"#
+    .to_vec();
+    bytes.extend_from_slice(&[0xff, 0x3c, 0x00, 0xfe, 0x2f, 0x3e]);
+    bytes.extend_from_slice(b"\n  </AppendedData>\n</VTKFile>\n");
+    std::fs::write(&path, &bytes).unwrap();
+    let err = read_vtu(&path).expect_err("appended must fail").to_string();
+    assert!(err.contains("only format=\"ascii\" is supported"), "{err}");
+    assert!(err.starts_with(&path.display().to_string()), "{err}");
+}
+
+#[test]
+fn out_of_range_index_is_rejected() {
+    let msg = parse_err(&paraview_file(GOOD_POINTS, "0 1 2 0 2 7", "3 6", "5 5"));
+    assert!(msg.contains("references point 7"), "{msg}");
+
+    // The writer refuses too, and writes nothing.
+    let dir = scratch_dir("bad_index");
+    let path = dir.join("bad.vtu");
+    let mut mesh = sample_mesh();
+    mesh.triangles[1][2] = 4;
+    let err = write_vtu(&path, &mesh).expect_err("bad index must fail");
+    assert!(matches!(err, VtuError::Parse { .. }), "{err}");
+    assert!(err.to_string().contains("references point 4"), "{err}");
+    assert!(!path.exists());
+}
+
+#[test]
+fn non_triangle_cells_are_rejected() {
+    let msg = parse_err(
+        &paraview_file(GOOD_POINTS, "0 1 2 3", "4", "9")
+            .replace(r#"NumberOfCells="2""#, r#"NumberOfCells="1""#),
+    );
+    assert!(msg.contains("cell type 9 (quad)"), "{msg}");
+    let msg = parse_err(&paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "3 6", "5 10"));
+    assert!(msg.contains("cell 1 has VTK cell type 10 (tetra)"), "{msg}");
+}
+
+#[test]
+fn non_finite_coordinates_are_rejected() {
+    for bad in ["nan", "NaN", "inf", "-inf"] {
+        let points = GOOD_POINTS.replacen("1 0 0", &format!("1 {bad} 0"), 1);
+        let msg = parse_err(&paraview_file(&points, "0 1 2 0 2 3", "3 6", "5 5"));
+        assert!(msg.contains("point 1 has a non-finite coordinate"), "{msg}");
+    }
+    let dir = scratch_dir("nan_write");
+    let mut mesh = sample_mesh();
+    mesh.points[3][0] = f64::NAN;
+    assert!(write_vtu(&dir.join("nan.vtu"), &mesh).is_err());
+}
+
+#[test]
+fn malformed_content_is_rejected() {
+    let good = paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "3 6", "5 5");
+    let cases: Vec<(String, &str)> = vec![
+        (String::new(), "no XML root element"),
+        ("not xml at all".to_string(), "unexpected text"),
+        (
+            paraview_file("0 0 0 1 0 0 1 1 0", "0 1 2 0 2 3", "3 6", "5 5"),
+            "Points has 9 values, expected 12",
+        ),
+        (
+            paraview_file("0 0 0 1 zero 0 1 1 0 0 1 0", "0 1 2 0 2 3", "3 6", "5 5"),
+            "invalid number 'zero'",
+        ),
+        (
+            paraview_file(GOOD_POINTS, "0 1 2 0 2 -3", "3 6", "5 5"),
+            "negative value '-3'",
+        ),
+        (
+            paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "3 6", "5"),
+            "'types' has 1 values, expected 2",
+        ),
+        (
+            paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "3 5", "5 5"),
+            "do not describe 3 vertices",
+        ),
+        (
+            good.replace("0 0 1 0 0 1\n          0 0 1 0 0 1", "0 0 1 0 0 1"),
+            "point data 'Normals' has 6 values, expected 12 (4 points x 3 components)",
+        ),
+        (
+            good.replace(
+                r#"Name="Normals" NumberOfComponents="3""#,
+                r#"Name="Normals" NumberOfComponents="2""#,
+            ),
+            "point data 'Normals' has 12 values, expected 8",
+        ),
+        (
+            good.replace(
+                &good[good.find("      <Points>").unwrap()..good.find("      <Cells>").unwrap()],
+                "",
+            ),
+            "<Piece> has no <Points> element",
+        ),
+        (
+            good.replace(r#"NumberOfPoints="4""#, r#"NumberOfPoints="four""#),
+            "invalid NumberOfPoints",
+        ),
+        (
+            good.replace("</Cells>", "</Cell>"),
+            "does not match <Cells>",
+        ),
+        (
+            good.replace("UnstructuredGrid\" version", "PolyData\" version"),
+            "only UnstructuredGrid is supported",
+        ),
+        (
+            good.replace("RangeMin=\"1\"", "RangeMin=\"&bogus;\""),
+            "unknown entity reference",
+        ),
+    ];
+    for (text, expected) in cases {
+        let msg = parse_err(&text);
+        assert!(msg.contains(expected), "expected '{expected}' in: {msg}");
+    }
+}
+
+#[test]
+fn write_validates_data_lengths() {
+    let dir = scratch_dir("validate");
+    let mut mesh = sample_mesh();
+    mesh.point_data[1].values.pop();
+    let err = write_vtu(&dir.join("m.vtu"), &mesh).expect_err("short array");
+    assert!(
+        err.to_string()
+            .contains("point data 'p2' has 7 values, expected 8 (4 points x 2 components)"),
+        "{err}"
+    );
+    let mut mesh = sample_mesh();
+    mesh.cell_data[0].components = 0;
+    assert!(write_vtu(&dir.join("m.vtu"), &mesh).is_err());
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+}
+
+#[test]
+fn write_atomic_leaves_no_temp_file() {
+    let dir = scratch_dir("atomic");
+    let path = dir.join("nested/deeper/out.txt");
+    write_atomic(&path, b"first").expect("write into missing directory");
+    write_atomic(&path, b"second").expect("overwrite");
+    assert_eq!(std::fs::read(&path).unwrap(), b"second");
+    let names: Vec<String> = std::fs::read_dir(path.parent().unwrap())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, vec!["out.txt".to_string()]);
+
+    // write_vtu goes through write_atomic as well.
+    write_vtu(&dir.join("m.vtu"), &sample_mesh()).expect("write");
+    let leftovers = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .contains(".tmp.")
+        })
+        .count();
+    assert_eq!(leftovers, 0);
+
+    // A missing file is an Io error that names the file.
+    let err = read_vtu(&dir.join("absent.vtu")).expect_err("missing");
+    assert!(
+        matches!(err, VtuError::Io(_)) && err.to_string().contains("absent.vtu"),
+        "{err}"
+    );
+}
+
+#[test]
+fn random_corruption_never_panics() {
+    // Deterministic pseudo-random single-character edits of a valid file;
+    // each must parse or fail cleanly (a panic fails the test).
+    let text = to_string(&sample_mesh());
+    let chars: Vec<char> = text.chars().collect();
+    let alphabet: Vec<char> = "<>/=\"' &;#x-!?[]0123456789.eE+\nabcPointsDataArray\u{e9}"
+        .chars()
+        .collect();
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = |n: usize| {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 33) as usize) % n
+    };
+    for _ in 0..3000 {
+        let mut edited = chars.clone();
+        for _ in 0..1 + next(3) {
+            let at = next(edited.len());
+            match next(3) {
+                0 => edited[at] = alphabet[next(alphabet.len())],
+                1 => edited.insert(at, alphabet[next(alphabet.len())]),
+                _ => {
+                    edited.remove(at);
+                }
+            }
+        }
+        let edited: String = edited.into_iter().collect();
+        if let Err(e) = parse(&edited, "mesh.vtu") {
+            assert!(!e.to_string().contains('\n'), "{e}");
+        }
+    }
+}
