@@ -46,6 +46,41 @@ pub fn energy(p: BendParams, fit: &Mat3, c0: &Vec3, own: &[Vec3; 3], opp: &[Opti
     0.5 * p.weight * dot(dc, mv(&metric(p.nu_b), dc))
 }
 
+/// Energy and gradient only.
+pub fn gradient(p: BendParams, fit: &Mat3, c0: &Vec3, own: &[Vec3; 3], opp: &[Option<Vec3>; 3]) -> (f64, [Vec3; 6]) {
+    let e1 = sub(own[1], own[0]);
+    let e2 = sub(own[2], own[0]);
+    let n = cross(e1, e2);
+    let m = norm(n);
+    let nh = scale(1.0 / m, n);
+    let mut z = [0.0; 3];
+    let mut w = [[0.0; 3]; 3];
+    for k in 0..3 {
+        if let Some(r) = opp[k] {
+            w[k] = sub(r, own[0]);
+            z[k] = dot(w[k], nh);
+        }
+    }
+    let met = metric(p.nu_b);
+    let dc = sub(mv(fit, z), *c0);
+    let mdc = mv(&met, dc);
+    let t = scale(p.weight, crate::vec3::mat_t_vec(fit, mdc));
+    // Σ_k t_k ∇z_k: ∂/∂w_k = t_k n̂; ∂/∂n = Σ_k t_k (I − n̂n̂ᵀ) w_k / |n|.
+    let mut gsum = [0.0; 3];
+    let mut grad = [[0.0; 3]; 6];
+    for k in 0..3 {
+        if opp[k].is_some() {
+            gsum = add(gsum, scale(t[k] / m, sub(w[k], scale(z[k], nh))));
+            grad[3 + k] = scale(t[k], nh);
+        }
+    }
+    let tsum = t[0] * opp[0].is_some() as u8 as f64 + t[1] * opp[1].is_some() as u8 as f64 + t[2] * opp[2].is_some() as u8 as f64;
+    grad[1] = cross(e2, gsum);
+    grad[2] = cross(gsum, e1);
+    grad[0] = scale(-1.0, add(scale(tsum, nh), add(grad[1], grad[2])));
+    (0.5 * p.weight * dot(dc, mdc), grad)
+}
+
 /// Energy, gradient and Hessian. `exact == false` keeps only the Gauss–Newton part
 /// (Σ W_pq ∇z_p ∇z_qᵀ), which is positive semi-definite (projected Newton).
 pub fn evaluate(

@@ -151,14 +151,26 @@ impl Model {
         (eb, es)
     }
 
-    fn element(&self, t: usize, x: &[Vec3], want_hessian: bool, kind: HessianKind) -> ElementOut {
+    /// Energy and stencil-point gradient of one element.
+    fn element_gradient(&self, t: usize, x: &[Vec3]) -> (f64, f64, [Vec3; 6]) {
+        let (own, opp) = self.own_and_opposite(t, x);
+        let (es, gs) = stretch::gradient(self.stretch_params(t), &self.sheet.stretch[t].beta, self.metric(t), &own);
+        let (eb, mut g) = bend::gradient(self.bend_params(t), &self.sheet.bend[t].fit, &self.curvature0(t), &own, &opp);
+        for a in 0..3 {
+            g[a] = add(g[a], gs[a]);
+        }
+        (eb, es, g)
+    }
+
+    /// Energy, gradient and Hessian of one element in stencil-point coordinates.
+    fn element(&self, t: usize, x: &[Vec3], kind: HessianKind) -> ElementOut {
         let (own, opp) = self.own_and_opposite(t, x);
         let s = stretch::evaluate(
             self.stretch_params(t),
             &self.sheet.stretch[t].beta,
             self.metric(t),
             &own,
-            want_hessian,
+            true,
             kind == HessianKind::Projected,
         );
         let mut b = bend::evaluate(
@@ -167,15 +179,13 @@ impl Model {
             &self.curvature0(t),
             &own,
             &opp,
-            want_hessian,
+            true,
             kind == HessianKind::Exact,
         );
         for a in 0..3 {
             b.grad[a] = add(b.grad[a], s.grad[a]);
-            if want_hessian {
-                for c in 0..3 {
-                    crate::vec3::mat_axpy(&mut b.hess[a][c], 1.0, &s.hess[a][c]);
-                }
+            for c in 0..3 {
+                crate::vec3::mat_axpy(&mut b.hess[a][c], 1.0, &s.hess[a][c]);
             }
         }
         ElementOut { bending: b.energy, stretching: s.energy, grad: b.grad, hess: b.hess }
@@ -237,11 +247,17 @@ impl Model {
                 .par_iter()
                 .map(|&t| {
                     let t = t as usize;
-                    let out = self.element(t, &x, want_h, kind);
-                    // SAFETY: elements of one colour share no node, so they write disjoint
-                    // gradient entries and disjoint Hessian columns.
-                    unsafe { self.pattern.scatter(&self.sheet, t, &out.grad, want_h.then_some(&out.hess), &grad_slice, hess_slice.as_ref()) };
-                    (out.bending, out.stretching)
+                    // SAFETY (both branches): elements of one colour share no node, so they
+                    // write disjoint gradient entries and disjoint Hessian columns.
+                    if want_h {
+                        let out = self.element(t, &x, kind);
+                        unsafe { self.pattern.scatter(&self.sheet, t, &out.grad, Some(&out.hess), &grad_slice, hess_slice.as_ref()) };
+                        (out.bending, out.stretching)
+                    } else {
+                        let (eb, es, g) = self.element_gradient(t, &x);
+                        unsafe { self.pattern.scatter(&self.sheet, t, &g, None, &grad_slice, None) };
+                        (eb, es)
+                    }
                 })
                 .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
             total.bending += part.0;

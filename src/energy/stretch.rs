@@ -53,6 +53,34 @@ pub fn energy(p: StretchParams, beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r: &
     p.weight * density(&e, p.nu)
 }
 
+/// Energy and gradient only.
+pub fn gradient(p: StretchParams, beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r: &[Vec3; 3]) -> (f64, [Vec3; 3]) {
+    let (f, e) = strain(beta, gbar, r);
+    let s = stress(p, &e);
+    (p.weight * density(&e, p.nu), gradient_from_stress(beta, &f, &s))
+}
+
+/// S = ∂W/∂ε (symmetric).
+#[inline]
+fn stress(p: StretchParams, e: &[[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    let tr = e[0][0] + e[1][1];
+    let c = p.weight;
+    let mut s = [[0.0; 2]; 2];
+    for i in 0..2 {
+        for j in 0..2 {
+            s[i][j] = c * (2.0 * (1.0 - p.nu) * e[i][j] + if i == j { 2.0 * p.nu * tr } else { 0.0 });
+        }
+    }
+    s
+}
+
+/// g_a = F S β_a.
+#[inline]
+fn gradient_from_stress(beta: &[[f64; 2]; 3], f: &[Vec3; 2], s: &[[f64; 2]; 2]) -> [Vec3; 3] {
+    let fs = [add(scale(s[0][0], f[0]), scale(s[1][0], f[1])), add(scale(s[0][1], f[0]), scale(s[1][1], f[1]))];
+    beta.map(|b| add(scale(b[0], fs[0]), scale(b[1], fs[1])))
+}
+
 /// Energy, gradient and Hessian. `project`: replace the stress in the geometric term by its
 /// positive part, which makes the element Hessian positive semi-definite (projected Newton).
 pub fn evaluate(
@@ -66,22 +94,8 @@ pub fn evaluate(
     let (f, e) = strain(beta, gbar, r);
     let nu = p.nu;
     let c = p.weight;
-    let tr = e[0][0] + e[1][1];
-    // S = ∂W/∂ε (symmetric).
-    let mut s = [[0.0; 2]; 2];
-    for i in 0..2 {
-        for j in 0..2 {
-            s[i][j] = c * (2.0 * (1.0 - nu) * e[i][j] + if i == j { 2.0 * nu * tr } else { 0.0 });
-        }
-    }
-    let mut grad = [[0.0; 3]; 3];
-    for a in 0..3 {
-        for i in 0..2 {
-            for j in 0..2 {
-                grad[a] = add(grad[a], scale(s[i][j] * beta[a][i], f[j]));
-            }
-        }
-    }
+    let s = stress(p, &e);
+    let grad = gradient_from_stress(beta, &f, &s);
     let mut hess = [[ZERO3; 3]; 3];
     if want_hessian {
         let sg = if project { positive_part(s) } else { s };

@@ -1,0 +1,106 @@
+//! The command-line interface: a thin layer over the library. Every subcommand validates its
+//! options through the library's typed configs (one place), prints a human summary or JSON, and
+//! writes results atomically.
+
+mod bench;
+mod energy_cmd;
+mod mesh_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+#[derive(Parser, Debug)]
+#[command(name = "ridgesim", version, about = "Stretching ridges in thin elastic sheets: rest, load, buckling", allow_negative_numbers = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Build the graded ridge mesh, write it in its sharp-fold start as .vtu, print a summary.
+    Mesh(mesh_cmd::MeshArgs),
+    /// Evaluate each energy term of a configuration read from a .vtu file.
+    Energy(energy_cmd::EnergyArgs),
+    /// Time energy, gradient and Hessian assembly (1 and 2 threads, side by side).
+    Bench(bench::BenchArgs),
+}
+
+/// What a command can fail with: bad input (exit 2) or a failed computation (exit 1).
+#[derive(Debug)]
+pub enum CliError {
+    Input(String),
+    Failed(String),
+}
+
+impl<E: std::error::Error> From<E> for CliError {
+    fn from(e: E) -> Self {
+        CliError::Input(e.to_string())
+    }
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Mesh(a) => mesh_cmd::run(a),
+        Command::Energy(a) => energy_cmd::run(a),
+        Command::Bench(a) => bench::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(CliError::Input(m)) => {
+            eprintln!("error: {m}");
+            ExitCode::from(2)
+        }
+        Err(CliError::Failed(m)) => {
+            eprintln!("error: {m}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// Options shared by every command that builds the ridge (MODEL.md §1–3).
+#[derive(clap::Args, Debug, Clone)]
+pub struct RidgeArgs {
+    /// Thickness aspect ratio λ = sqrt(κ/(Yh))/X, 1e-8 ≤ λ ≤ 0.1.
+    #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
+    pub lambda: f64,
+    /// Dihedral angle of the ridge in degrees, 60 ≤ angle ≤ 170 (90 = cube edge).
+    #[arg(long, default_value_t = 90.0, allow_hyphen_values = true)]
+    pub dihedral: f64,
+    /// Flank length: short (square sheet) or long (kite, paper §4.4.2).
+    #[arg(long, default_value = "short")]
+    pub flanks: String,
+    /// Mesh resolution knob N ≥ 1 (1 = coarsest usable mesh).
+    #[arg(long, default_value_t = crate::DEFAULT_RESOLUTION, allow_hyphen_values = true)]
+    pub resolution: u32,
+    /// Poisson ratio of the stretching energy.
+    #[arg(long, default_value_t = 1.0 / 3.0, allow_hyphen_values = true)]
+    pub nu: f64,
+    /// Poisson ratio of the bending energy (the paper's 0).
+    #[arg(long = "nu-b", default_value_t = 0.0, allow_hyphen_values = true)]
+    pub nu_b: f64,
+}
+
+impl RidgeArgs {
+    pub fn config(&self) -> Result<crate::config::RidgeConfig, CliError> {
+        let flanks: crate::geometry::Flanks = self.flanks.parse().map_err(|e: crate::error::InputError| CliError::Input(e.to_string()))?;
+        let c = crate::config::RidgeConfig {
+            lambda: self.lambda,
+            dihedral_deg: self.dihedral,
+            flanks,
+            resolution: self.resolution,
+            nu: self.nu,
+            nu_b: self.nu_b,
+        };
+        c.validate().map_err(|e| CliError::Input(e.to_string()))?;
+        Ok(c)
+    }
+}
+
+/// Print JSON to stdout.
+pub fn print_json(v: &serde_json::Value) {
+    println!("{}", serde_json::to_string_pretty(v).unwrap_or_default());
+}

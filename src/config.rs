@@ -1,0 +1,55 @@
+//! Typed configuration with validation in one place.
+
+use crate::energy::{Material, Model};
+use crate::error::InputError;
+use crate::geometry::{Flanks, RidgeGeometry};
+use crate::mesh::{MeshSpec, RidgeMesh};
+use crate::sheet::Sheet;
+
+/// Everything that defines one ridge problem.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RidgeConfig {
+    pub lambda: f64,
+    pub dihedral_deg: f64,
+    pub flanks: Flanks,
+    pub resolution: u32,
+    pub nu: f64,
+    pub nu_b: f64,
+}
+
+impl Default for RidgeConfig {
+    /// The cube-edge ridge at λ = 1e-3 (paper's default geometry).
+    fn default() -> Self {
+        RidgeConfig { lambda: 1e-3, dihedral_deg: 90.0, flanks: Flanks::Short, resolution: crate::DEFAULT_RESOLUTION, nu: 1.0 / 3.0, nu_b: 0.0 }
+    }
+}
+
+/// The ridge built from a config: mesh bookkeeping, geometry and energy model.
+pub struct Ridge {
+    pub config: RidgeConfig,
+    pub geometry: RidgeGeometry,
+    pub mesh: RidgeMesh,
+    pub model: Model,
+}
+
+impl RidgeConfig {
+    pub fn mesh_spec(&self) -> MeshSpec {
+        MeshSpec { lambda: self.lambda, nu: self.nu, flanks: self.flanks, resolution: self.resolution }
+    }
+
+    pub fn validate(&self) -> Result<(), InputError> {
+        self.mesh_spec().validate()?;
+        RidgeGeometry::new(self.dihedral_deg, self.flanks)?;
+        Material::new(self.lambda, self.nu, self.nu_b)?;
+        Ok(())
+    }
+
+    pub fn build(&self) -> Result<Ridge, Box<dyn std::error::Error>> {
+        self.validate()?;
+        let geometry = RidgeGeometry::new(self.dihedral_deg, self.flanks)?;
+        let mesh = self.mesh_spec().build()?;
+        let sheet = Sheet::ridge(&mesh, &geometry)?;
+        let model = Model::new(sheet, Material::new(self.lambda, self.nu, self.nu_b)?);
+        Ok(Ridge { config: *self, geometry, mesh, model })
+    }
+}

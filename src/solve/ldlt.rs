@@ -1,0 +1,408 @@
+//! Sparse symmetric LDLᵀ factorization with reusable symbolic analysis, built on faer.
+//!
+//! The Newton minimiser refactorizes the same Hessian sparsity pattern many times with
+//! different values and diagonal shifts, and needs the inertia of `A + σI` (how many
+//! eigenvalues are negative / zero / positive) to decide whether the shift is large enough.
+//! By Sylvester's law of inertia, the signs of the pivots of `D` in `P (A + σI) Pᵀ = L D Lᵀ`
+//! are exactly those eigenvalue counts.
+//!
+//! Design:
+//! * [`SparseLdlt::analyse`] runs AMD + the symbolic Cholesky once and allocates every
+//!   buffer (shifted copy of the values, the factor values, and one [`MemBuffer`] big enough
+//!   for both the numeric factorization and the solve).
+//! * [`SparseLdlt::factorize`] copies the values, adds the shift on the (precomputed)
+//!   diagonal positions, and runs faer's numeric LDLᵀ into the preallocated factor.
+//!   No heap allocation happens in this path (faer takes all of its workspace from the
+//!   stack buffer); with `Par::Rayon` the thread pool may allocate internally.
+//! * The factorization is a plain LDLᵀ **without pivoting** (faer's `factorize_numeric_ldlt`,
+//!   no dynamic regularization). For indefinite matrices it can break down or be inaccurate
+//!   when a pivot is tiny; an exactly zero or non-finite pivot is reported as
+//!   [`LdltError::Breakdown`] (never as `Inertia { zero > 0 }`).
+//!
+//! Where faer stores `D` (checked against faer 0.24.4's own `solve_in_place_with_conj`):
+//! * simplicial variant: `L` is a CSC matrix (`SymbolicSimplicialCholesky::col_ptr/row_idx`)
+//!   whose column `j` starts with the diagonal entry (row `j`); faer stores `D[j]` there
+//!   (unit diagonal of `L` implicit), i.e. `D[j] = L_values[col_ptr[j]]`.
+//! * supernodal variant: supernode `s` is a dense column-major block of
+//!   `(ncols_s + pattern_s.len()) × ncols_s`; its top `ncols_s × ncols_s` block holds the
+//!   unit-lower `L` of the diagonal block with `D` on its diagonal, i.e.
+//!   `D[start_s + k] = supernode(s).val()[(k, k)]`.
+//!
+//! Both are in the permuted (AMD) ordering, which does not matter for the sign counts.
+
+use core::fmt;
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::ldlt::factor::{LdltParams, LdltRegularization};
+use faer::sparse::linalg::cholesky::{
+    CholeskySymbolicParams, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    factorize_symbolic_cholesky, supernodal::SupernodalLdltRef,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side, Spec};
+
+/// Pivot signs of D in A + σI = L D Lᵀ (Sylvester: eigenvalue counts of A + σI).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Inertia {
+    pub negative: usize,
+    pub zero: usize,
+    pub positive: usize,
+}
+
+impl Inertia {
+    /// `true` when every pivot is strictly positive (A + σI is positive definite).
+    pub fn is_positive_definite(&self) -> bool {
+        self.negative == 0 && self.zero == 0
+    }
+}
+
+/// Errors of [`SparseLdlt`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum LdltError {
+    /// Invalid pattern, pattern mismatch, or a failure of the symbolic analysis.
+    Symbolic(String),
+    /// numeric breakdown (zero or non-finite pivot)
+    Breakdown(String),
+}
+
+impl fmt::Display for LdltError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LdltError::Symbolic(msg) => write!(f, "sparse LDLᵀ symbolic error: {msg}"),
+            LdltError::Breakdown(msg) => write!(f, "sparse LDLᵀ numeric breakdown: {msg}"),
+        }
+    }
+}
+
+impl std::error::Error for LdltError {}
+
+/// Sparse symmetric LDLᵀ with the symbolic analysis done once and reused.
+pub struct SparseLdlt {
+    n: usize,
+    symbolic: SymbolicCholesky<usize>,
+    /// Compact copy of the analysed pattern (both triangles, as given).
+    pattern: SymbolicSparseColMat<usize>,
+    /// Position of the diagonal entry of column `j` in the compact value array.
+    diag_pos: Vec<usize>,
+    /// Values of A + shift·I in the compact pattern.
+    values: Vec<f64>,
+    /// Numeric factor values (L and D, faer layout).
+    l_values: Vec<f64>,
+    /// Scratch for the numeric factorization and the solve.
+    mem: MemBuffer,
+    /// Parallelism setting whose scratch requirements `mem` is known to satisfy.
+    scratch_par: Par,
+    /// Whether `l_values` holds a successful factorization.
+    factorized: bool,
+}
+
+impl fmt::Debug for SparseLdlt {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("SparseLdlt")
+            .field("n", &self.n)
+            .field("nnz_a", &self.values.len())
+            .field("nnz_l", &self.l_values.len())
+            .field("supernodal", &self.is_supernodal())
+            .field("factorized", &self.factorized)
+            .finish()
+    }
+}
+
+fn scratch_req(symbolic: &SymbolicCholesky<usize>, par: Par) -> StackReq {
+    let params: Spec<LdltParams, f64> = Default::default();
+    symbolic
+        .factorize_numeric_ldlt_scratch::<f64>(par, params)
+        .or(symbolic.solve_in_place_scratch::<f64>(1, par))
+}
+
+impl SparseLdlt {
+    /// Symbolic analysis (AMD ordering) of a square pattern. The matrix is stored with BOTH
+    /// triangles (full symmetric pattern, sorted row indices, diagonal present in every
+    /// column); only the lower triangle is read (Side::Lower).
+    ///
+    /// (AMD orders the pattern of `A + Aᵀ`, so the upper triangle may influence the
+    /// ordering, but no upper-triangle value is ever read.)
+    pub fn analyse(pattern: SymbolicSparseColMatRef<'_, usize>) -> Result<Self, LdltError> {
+        Self::analyse_with_params(pattern, CholeskySymbolicParams::default())
+    }
+
+    /// As [`analyse`](Self::analyse), with explicit faer symbolic parameters (e.g.
+    /// `supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL` /
+    /// `FORCE_SUPERNODAL` to force a variant).
+    pub fn analyse_with_params(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        params: CholeskySymbolicParams<'_>,
+    ) -> Result<Self, LdltError> {
+        let n = pattern.nrows();
+        if pattern.ncols() != n {
+            return Err(LdltError::Symbolic(format!(
+                "matrix must be square, got {}x{}",
+                n,
+                pattern.ncols()
+            )));
+        }
+
+        // Compact copy of the pattern + validation + diagonal positions.
+        let nnz = pattern.compute_nnz();
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::with_capacity(nnz);
+        let mut diag_pos = Vec::with_capacity(n);
+        col_ptr.push(0usize);
+        for j in 0..n {
+            let rows = pattern.row_idx_of_col_raw(j);
+            let mut diag = None;
+            for (k, &i) in rows.iter().enumerate() {
+                if i >= n {
+                    return Err(LdltError::Symbolic(format!(
+                        "row index {i} out of bounds in column {j} (n = {n})"
+                    )));
+                }
+                if k > 0 && rows[k - 1] >= i {
+                    return Err(LdltError::Symbolic(format!(
+                        "row indices of column {j} are not strictly increasing"
+                    )));
+                }
+                if i == j {
+                    diag = Some(row_idx.len());
+                }
+                row_idx.push(i);
+            }
+            match diag {
+                Some(p) => diag_pos.push(p),
+                None => {
+                    return Err(LdltError::Symbolic(format!(
+                        "diagonal entry missing in column {j}"
+                    )));
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let pattern_owned = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+
+        let symbolic = factorize_symbolic_cholesky(
+            pattern_owned.as_ref(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            params,
+        )
+        .map_err(|e| LdltError::Symbolic(format!("{e:?}")))?;
+
+        let scratch_par = Par::Seq;
+        let mem = MemBuffer::try_new(scratch_req(&symbolic, scratch_par))
+            .map_err(|_| LdltError::Symbolic("out of memory allocating scratch".into()))?;
+        let l_values = vec![0.0; symbolic.len_val()];
+
+        Ok(Self {
+            n,
+            symbolic,
+            pattern: pattern_owned,
+            diag_pos,
+            values: vec![0.0; nnz],
+            l_values,
+            mem,
+            scratch_par,
+            factorized: false,
+        })
+    }
+
+    /// Numeric LDLᵀ of A + shift·I (A with the analysed pattern). Must not allocate per call
+    /// beyond what is unavoidable (reuse buffers; a copy of values to add the shift is fine).
+    /// Returns the inertia read from D.
+    ///
+    /// An exactly zero or non-finite pivot (including non-finite values in the lower
+    /// triangle, or a non-finite shift) gives `Err(LdltError::Breakdown)`; on success
+    /// `Inertia::zero` is therefore always 0.
+    /// After an error the previous factorization is invalidated (`solve_in_place` panics
+    /// until a factorization succeeds). A pattern different from the analysed one gives
+    /// `Err(LdltError::Symbolic)`.
+    pub fn factorize(
+        &mut self,
+        a: SparseColMatRef<'_, usize, f64>,
+        shift: f64,
+        par: Par,
+    ) -> Result<Inertia, LdltError> {
+        self.factorized = false;
+        let n = self.n;
+        if a.nrows() != n || a.ncols() != n {
+            return Err(LdltError::Symbolic(format!(
+                "matrix is {}x{}, analysed pattern is {n}x{n}",
+                a.nrows(),
+                a.ncols()
+            )));
+        }
+        if !shift.is_finite() {
+            return Err(LdltError::Breakdown(format!("non-finite shift {shift}")));
+        }
+
+        // Pattern check: O(nnz) comparison, negligible next to the factorization.
+        {
+            let a_sym = a.symbolic();
+            let ptr = self.pattern.col_ptr();
+            let rows = self.pattern.row_idx();
+            for j in 0..n {
+                if a_sym.row_idx_of_col_raw(j) != &rows[ptr[j]..ptr[j + 1]] {
+                    return Err(LdltError::Symbolic(format!(
+                        "pattern of column {j} differs from the analysed pattern"
+                    )));
+                }
+            }
+        }
+
+        // Copy values, add the shift on the diagonal.
+        {
+            let ptr = self.pattern.col_ptr();
+            for j in 0..n {
+                self.values[ptr[j]..ptr[j + 1]].copy_from_slice(a.val_of_col(j));
+            }
+            if shift != 0.0 {
+                for &p in &self.diag_pos {
+                    self.values[p] += shift;
+                }
+            }
+        }
+        if n == 0 {
+            self.factorized = true;
+            return Ok(Inertia {
+                negative: 0,
+                zero: 0,
+                positive: 0,
+            });
+        }
+
+        self.ensure_scratch(par);
+        let a_shifted = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
+        let stack = MemStack::new(&mut self.mem);
+        let params: Spec<LdltParams, f64> = Default::default();
+        self.symbolic
+            .factorize_numeric_ldlt::<f64>(
+                &mut self.l_values,
+                a_shifted,
+                Side::Lower,
+                LdltRegularization::default(),
+                par,
+                stack,
+                params,
+            )
+            .map_err(|e| {
+                LdltError::Breakdown(match e {
+                    faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } => {
+                        format!("zero or non-finite pivot at (permuted) index {index}")
+                    }
+                })
+            })?;
+
+        let inertia = self.read_inertia()?;
+        self.factorized = true;
+        Ok(inertia)
+    }
+
+    /// Solve (A + shift I) x = rhs in place with the last factorization.
+    ///
+    /// # Panics
+    /// If `rhs.len() != self.n()` or if there is no successful factorization.
+    pub fn solve_in_place(&mut self, rhs: &mut [f64], par: Par) {
+        assert_eq!(
+            rhs.len(),
+            self.n,
+            "rhs length does not match the matrix size"
+        );
+        assert!(
+            self.factorized,
+            "SparseLdlt::solve_in_place called without a successful factorize"
+        );
+        if self.n == 0 {
+            return;
+        }
+        self.ensure_scratch(par);
+        let n = self.n;
+        let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        let stack = MemStack::new(&mut self.mem);
+        LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
+            Conj::No,
+            rhs,
+            par,
+            stack,
+        );
+    }
+
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Whether faer chose (or was forced to) the supernodal variant.
+    pub fn is_supernodal(&self) -> bool {
+        matches!(self.symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_))
+    }
+
+    /// Grow the scratch buffer if `par` needs more than the current one (only reallocates
+    /// the first time a new `par` needs more; faer 0.24's requirements do not depend on it).
+    fn ensure_scratch(&mut self, par: Par) {
+        if par == self.scratch_par {
+            return;
+        }
+        let req = scratch_req(&self.symbolic, par);
+        if !MemStack::new(&mut self.mem).can_hold(req) {
+            let cur = scratch_req(&self.symbolic, self.scratch_par);
+            self.mem = MemBuffer::new(req.or(cur));
+        }
+        self.scratch_par = par;
+    }
+
+    /// Count pivot signs of D in the current factor values.
+    fn read_inertia(&self) -> Result<Inertia, LdltError> {
+        let mut inertia = Inertia {
+            negative: 0,
+            zero: 0,
+            positive: 0,
+        };
+        let mut count = |d: f64, idx: usize| -> Result<(), LdltError> {
+            if !d.is_finite() {
+                return Err(LdltError::Breakdown(format!(
+                    "non-finite pivot {d} at (permuted) index {idx}"
+                )));
+            }
+            if d > 0.0 {
+                inertia.positive += 1;
+            } else if d < 0.0 {
+                inertia.negative += 1;
+            } else {
+                inertia.zero += 1;
+            }
+            Ok(())
+        };
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Simplicial(sym) => {
+                // Column j of L starts with its diagonal entry, which holds D[j].
+                let col_ptr = sym.col_ptr();
+                debug_assert!((0..self.n).all(|j| sym.row_idx()[col_ptr[j]] == j));
+                for (j, &start) in col_ptr[..self.n].iter().enumerate() {
+                    count(self.l_values[start], j)?;
+                }
+            }
+            SymbolicCholeskyRaw::Supernodal(sym) => {
+                // Diagonal of the top (square) block of each supernode holds D.
+                let l = SupernodalLdltRef::new(sym, &self.l_values);
+                for s in 0..sym.n_supernodes() {
+                    let node = l.supernode(s);
+                    let val = node.val();
+                    for k in 0..val.ncols() {
+                        count(val[(k, k)], node.start() + k)?;
+                    }
+                }
+            }
+        }
+        debug_assert_eq!(
+            inertia.negative + inertia.zero + inertia.positive,
+            self.n,
+            "pivot count mismatch"
+        );
+        if inertia.zero > 0 {
+            // faer rejects exact zero pivots itself; keep the documented contract anyway.
+            return Err(LdltError::Breakdown(format!(
+                "{} zero pivot(s) in D",
+                inertia.zero
+            )));
+        }
+        Ok(inertia)
+    }
+}

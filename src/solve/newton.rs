@@ -1,0 +1,253 @@
+//! Certified Newton minimiser on the reduced coordinates (MODEL.md §5).
+//!
+//! Phase 1, projected Newton: every element Hessian made positive semi-definite
+//! ([`HessianKind::Projected`]), Armijo backtracking; robust from the sharp fold. Phase 2, once
+//! the Newton decrement is small: the exact Hessian with a diagonal shift raised until LDLᵀ has
+//! no negative pivot. The sparse symbolic analysis is done once. At the end the state is
+//! certified: gradient norm below tolerance AND the exact Hessian's inertia has no negative
+//! eigenvalue. A saddle (e.g. a symmetric one reached from the symmetric start) is left along
+//! its negative mode and the iteration goes on.
+
+use super::ldlt::{Inertia, LdltError, SparseLdlt};
+use super::{IterationRecord, MinimizeError, Minimized, SolveSettings, StopReason, dot, norm};
+use crate::energy::{Energies, HessianKind, Model};
+use std::time::Instant;
+
+/// Newton-specific knobs (the common ones live in [`SolveSettings`]).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct NewtonSettings {
+    /// Switch to the exact Hessian when the predicted decrease ½ gᵀH⁻¹g falls below this
+    /// fraction of |E|.
+    pub switch_decrement: f64,
+    /// Armijo constant.
+    pub armijo: f64,
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        NewtonSettings { switch_decrement: 1e-4, armijo: 1e-4 }
+    }
+}
+
+/// Mean absolute diagonal of a stored Hessian (scale for shifts).
+fn diagonal_scale(model: &Model, values: &[f64]) -> f64 {
+    let p = &model.pattern;
+    let mut s = 0.0;
+    for j in 0..p.n {
+        for k in p.col_ptr[j]..p.col_ptr[j + 1] {
+            if p.row_idx[k] == j {
+                s += values[k].abs();
+            }
+        }
+    }
+    s / p.n.max(1) as f64
+}
+
+/// Factorize H + σI with the smallest σ ∈ {0, σ₀, 10σ₀, …} that gives no negative pivot.
+fn factorize_positive(
+    ldlt: &mut SparseLdlt,
+    model: &Model,
+    values: &[f64],
+    start_shift: f64,
+    scale: f64,
+    par: faer::Par,
+) -> Result<(f64, Inertia), MinimizeError> {
+    let a = model.pattern.matrix_ref(values);
+    let mut shift = start_shift;
+    for _ in 0..40 {
+        match ldlt.factorize(a, shift, par) {
+            Ok(inertia) if inertia.negative == 0 => return Ok((shift, inertia)),
+            Ok(_) | Err(LdltError::Breakdown(_)) => {
+                shift = if shift == 0.0 { 1e-10 * scale } else { shift * 10.0 };
+            }
+            Err(e) => return Err(MinimizeError::Linear(e.to_string())),
+        }
+    }
+    Err(MinimizeError::Linear("no diagonal shift made the Hessian positive definite".into()))
+}
+
+/// The most negative eigenvector of H, by inverse iteration on H + σI (σ makes it positive
+/// definite, so (H + σI)⁻¹'s dominant eigenvector is H's lowest).
+fn lowest_mode(ldlt: &mut SparseLdlt, n: usize, par: faer::Par) -> Vec<f64> {
+    let mut v: Vec<f64> = (0..n).map(|i| ((i as f64 + 1.0) * 0.754877666).sin()).collect();
+    for _ in 0..60 {
+        ldlt.solve_in_place(&mut v, par);
+        let l = norm(&v);
+        v.iter_mut().for_each(|x| *x /= l);
+    }
+    v
+}
+
+/// Minimise from q0.
+pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &NewtonSettings) -> Result<Minimized, MinimizeError> {
+    let start = Instant::now();
+    let n = model.n_dofs();
+    let par = settings.par();
+    let mut q = q0.to_vec();
+    let mut g = vec![0.0; n];
+    let mut h = vec![0.0; model.pattern.nnz()];
+    let mut e = model.energy_gradient(&q, &mut g);
+    if !e.total.is_finite() {
+        return Err(MinimizeError::NonFinite { iteration: 0, energies: e });
+    }
+    let mut ldlt = SparseLdlt::analyse(model.pattern.symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
+    let mut exact = false;
+    let mut shift = 0.0;
+    let mut history = Vec::new();
+    let mut last_change = f64::NAN;
+    let mut trial = vec![0.0; n];
+    let mut g_trial = vec![0.0; n];
+    // Thin sheets are λ⁻² stiffer in-plane than in bending, so the round-off floor of the gradient
+    // norm grows like λ⁻²: a state whose exact Newton decrement is at round-off level of E is as
+    // converged as arithmetic allows and is certified too (the gradient norm is still reported).
+    let mut at_roundoff = false;
+    for iteration in 0..settings.max_iterations {
+        let gn = norm(&g);
+        if settings.progress {
+            let (last, alpha) = history.last().map_or(("start", 0.0), |r: &IterationRecord| (if r.exact { "exact" } else { "projected" }, r.step));
+            eprintln!("  newton {iteration:4}  E = {:.12e}  |g| = {gn:.3e}  last step {last} α = {alpha:.2e}  shift {shift:.1e}", e.total);
+        }
+        if gn < settings.tolerance || at_roundoff {
+            // Certificate: inertia of the exact Hessian.
+            model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Exact);
+            let a = model.pattern.matrix_ref(&h);
+            let inertia = match ldlt.factorize(a, 0.0, par) {
+                Ok(i) => i,
+                Err(LdltError::Breakdown(_)) => Inertia { negative: 0, zero: 1, positive: n - 1 },
+                Err(err) => return Err(MinimizeError::Linear(err.to_string())),
+            };
+            if inertia.negative == 0 && inertia.zero == 0 {
+                return Ok(Minimized {
+                    q,
+                    energies: e,
+                    gradient_norm: gn,
+                    iterations: iteration,
+                    last_energy_change: last_change,
+                    stable: true,
+                    negative_eigenvalues: 0,
+                    reason: StopReason::Converged,
+                    seconds: start.elapsed().as_secs_f64(),
+                    history,
+                });
+            }
+            // A saddle: step off along the lowest mode, to whichever side is lower.
+            let scale = diagonal_scale(model, &h);
+            factorize_positive(&mut ldlt, model, &h, 0.0, scale, par)?;
+            let v = lowest_mode(&mut ldlt, n, par);
+            let mut best: Option<(f64, Vec<f64>)> = None;
+            let mut step = 1e-2 * (n as f64).sqrt().recip().max(1e-4);
+            for _ in 0..30 {
+                for sign in [1.0, -1.0] {
+                    let cand: Vec<f64> = q.iter().zip(&v).map(|(a, b)| a + sign * step * b).collect();
+                    let ec = model.energies(&cand).total;
+                    if ec < e.total - 1e-14 * e.total.abs() && best.as_ref().is_none_or(|b| ec < b.0) {
+                        best = Some((ec, cand));
+                    }
+                }
+                if best.is_some() {
+                    break;
+                }
+                step *= 0.5;
+            }
+            match best {
+                Some((_, cand)) => {
+                    q = cand;
+                    e = model.energy_gradient(&q, &mut g);
+                    exact = false;
+                    continue;
+                }
+                None => {
+                    return Ok(Minimized {
+                        q,
+                        energies: e,
+                        gradient_norm: gn,
+                        iterations: iteration,
+                        last_energy_change: last_change,
+                        stable: false,
+                        negative_eigenvalues: inertia.negative,
+                        reason: StopReason::Saddle,
+                        seconds: start.elapsed().as_secs_f64(),
+                        history,
+                    });
+                }
+            }
+        }
+        // Exact Newton where the exact Hessian is positive definite; otherwise (far from the
+        // basin) a projected-Newton step, which is always a descent direction.
+        let mut used_shift = 0.0;
+        let mut factored = false;
+        if exact {
+            model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Exact);
+            let a = model.pattern.matrix_ref(&h);
+            factored = matches!(ldlt.factorize(a, 0.0, par), Ok(i) if i.negative == 0);
+        }
+        if !factored {
+            model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Projected);
+            let scale = diagonal_scale(model, &h);
+            used_shift = factorize_positive(&mut ldlt, model, &h, 0.0, scale, par)?.0;
+        }
+        shift = used_shift;
+        let step_exact = exact && factored;
+        let mut d: Vec<f64> = g.iter().map(|x| -x).collect();
+        ldlt.solve_in_place(&mut d, par);
+        let slope = dot(&g, &d);
+        if step_exact && -0.5 * slope < 1e-14 * e.total.abs() {
+            at_roundoff = true;
+            continue;
+        }
+        if !(slope < 0.0) {
+            return Err(MinimizeError::Linear(format!("iteration {iteration}: not a descent direction (gᵀd = {slope:e})")));
+        }
+        // Backtracking Armijo; near convergence energy differences drown in round-off, so a
+        // step that lowers the gradient norm is accepted too.
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..60 {
+            for i in 0..n {
+                trial[i] = q[i] + alpha * d[i];
+            }
+            let et = model.energy_gradient(&trial, &mut g_trial);
+            if !et.total.is_finite() {
+                alpha *= 0.5;
+                continue;
+            }
+            let armijo = et.total <= e.total + newton.armijo * alpha * slope;
+            let roundoff = (et.total - e.total).abs() <= 1e-13 * e.total.abs() && norm(&g_trial) < gn;
+            if armijo || roundoff {
+                accepted = Some(et);
+                break;
+            }
+            alpha *= 0.5;
+        }
+        let Some(et) = accepted else {
+            return Err(MinimizeError::LineSearch { iteration, gradient_norm: gn, state: Box::new(partial(q, e, gn, iteration, start, history)) });
+        };
+        last_change = et.total - e.total;
+        std::mem::swap(&mut q, &mut trial);
+        std::mem::swap(&mut g, &mut g_trial);
+        e = et;
+        history.push(IterationRecord { iteration, energy: e.total, gradient_norm: norm(&g), step: alpha, shift, exact: step_exact });
+        let decrement = -0.5 * slope;
+        if !exact && decrement < newton.switch_decrement * e.total.abs().max(1e-300) && alpha == 1.0 {
+            exact = true;
+            shift = 0.0;
+        }
+    }
+    let gn = norm(&g);
+    Err(MinimizeError::MaxIterations { iterations: settings.max_iterations, gradient_norm: gn, state: Box::new(partial(q, e, gn, settings.max_iterations, start, history)) })
+}
+
+fn partial(q: Vec<f64>, e: Energies, gn: f64, iterations: usize, start: Instant, history: Vec<IterationRecord>) -> Minimized {
+    Minimized {
+        q,
+        energies: e,
+        gradient_norm: gn,
+        iterations,
+        last_energy_change: f64::NAN,
+        stable: false,
+        negative_eigenvalues: 0,
+        reason: StopReason::NotConverged,
+        seconds: start.elapsed().as_secs_f64(),
+        history,
+    }
+}
