@@ -8,6 +8,7 @@ pub mod error;
 pub mod geometry;
 pub mod io;
 pub mod mesh;
+pub mod observe;
 pub mod sheet;
 pub mod vec3;
 pub mod solve;

@@ -137,17 +137,66 @@ impl MeshSpec {
     /// Build the graded ridge mesh.
     pub fn build(&self) -> Result<RidgeMesh, InputError> {
         self.validate()?;
-        let w = Grading::new(self.lambda, self.nu, self.resolution).points();
-        Ok(ridge_mesh(&w, self.flanks))
+        let grading = Grading::new(self.lambda, self.nu, self.resolution);
+        let w = grading.points();
+        // Off the vertices the spacing across the ridge-line grows like the distance from the
+        // vertex (the cone's own scale) up to the ridge-width resolution λ^{1/3}/20.
+        let across = (self.lambda.cbrt() / 20.0).max(w[1]);
+        let beta = grading.beta;
+        let first = move |dist: f64| (beta * dist).clamp(0.0, across);
+        Ok(ridge_mesh_mapped(&w, self.flanks, &first))
     }
 }
 
+/// F(x) = ½x + ½ ln(1 + A x)/ln(1 + A): monotone, concave, F(0) = 0, F(1) = 1,
+/// F'(0) = ½ + ½A/ln(1+A); the linear half keeps F'(1) ≥ ½ so the rows next to the sheet
+/// edge are compressed at most twofold (the cells there stay well shaped for the bending fit).
+fn row_map(x: f64, a_big: f64) -> f64 {
+    if a_big < 1e-12 { x } else { 0.5 * x + 0.5 * (a_big * x).ln_1p() / a_big.ln_1p() }
+}
+
+/// The A with A/ln(1 + A) = slope (slope ≥ 1), by Newton's method on ln A.
+fn row_map_parameter(slope: f64) -> f64 {
+    if slope <= 1.0 + 1e-12 {
+        return 0.0;
+    }
+    // g(A) = A − slope·ln(1+A) has a root A > 0 when slope > 1.
+    let mut a: f64 = (2.0 * (slope - 1.0)).max(slope * slope.ln().max(1.0));
+    for _ in 0..100 {
+        let g = a - slope * a.ln_1p();
+        let dg = 1.0 - slope / (1.0 + a);
+        let next = if dg > 0.0 { a - g / dg } else { 2.0 * a };
+        let next = next.max(0.5 * a);
+        if (next - a).abs() < 1e-14 * a {
+            return next;
+        }
+        a = next;
+    }
+    a
+}
+
 /// The diamond grid |iu| + |iv| ≤ M on the 1-D grading `w` (w₀ = 0, w_M = ½).
-pub fn ridge_mesh(w: &[f64], flanks: Flanks) -> RidgeMesh {
+///
+/// Across the ridge the rows of column k (distance w_k from the vertex) are spread by the
+/// concave map v = w_k F(w_j/w_k) so that the first spacing off the ridge-line is
+/// `first_across(w_k)` instead of w₁: the vertex floor (≈ 0.4 h) is needed only at the
+/// vertices, and keeping it along the whole ridge-line makes cells of aspect ratio ~λ^{-1}
+/// at mid-ridge, which lock in bending (MODEL.md §3 asks the ridge width λ^{1/3} to be resolved,
+/// not the vertex scale everywhere). `first_across = |_| w₁` gives the plain tensor grid.
+pub fn ridge_mesh_mapped(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) -> f64) -> RidgeMesh {
     let m = (w.len() - 1) as i64;
     let f = 2.0 * flanks.corner_v();
+    let params: Vec<f64> = (0..=m as usize)
+        .map(|k| if k == 0 { 0.0 } else { row_map_parameter((2.0 * first_across(w[k]) / w[1] - 1.0).max(1.0)) })
+        .collect();
     let coord_u = |iu: i64| iu.signum() as f64 * (0.5 - w[(m - iu.abs()) as usize]);
-    let coord_v = |iv: i64| iv.signum() as f64 * f * w[iv.unsigned_abs() as usize];
+    let coord_v_at = |iu: i64, iv: i64| {
+        let k = (m - iu.abs()) as usize;
+        let j = iv.unsigned_abs() as usize;
+        let wk = w[k];
+        let v = if k == 0 { 0.0 } else { wk * row_map(w[j] / wk, params[k]) };
+        iv.signum() as f64 * f * v
+    };
     let inside = |iu: i64, iv: i64| iu.abs() + iv.abs() <= m;
     let width = (2 * m + 1) as usize;
     let mut index = vec![usize::MAX; width * width];
@@ -158,7 +207,7 @@ pub fn ridge_mesh(w: &[f64], flanks: Flanks) -> RidgeMesh {
         let span = m - iu.abs();
         for iv in -span..=span {
             index[key(iu, iv)] = material.len();
-            material.push([coord_u(iu), coord_v(iv)]);
+            material.push([coord_u(iu), coord_v_at(iu, iv)]);
             let mut edges = Vec::new();
             if iu.abs() + iv.abs() == m {
                 let su: &[i8] = if iu == 0 { &[-1, 1] } else if iu < 0 { &[-1] } else { &[1] };
@@ -194,6 +243,12 @@ pub fn ridge_mesh(w: &[f64], flanks: Flanks) -> RidgeMesh {
     let bisector = (-m..=m).map(|iv| index[key(0, iv)]).collect();
     let vertex_nodes = [index[key(-m, 0)], index[key(m, 0)]];
     RidgeMesh { mesh: Mesh { material, triangles }, node_edges, vertex_nodes, ridge_line, bisector, grading: w.to_vec() }
+}
+
+/// The plain tensor grid (every row at v = w_j).
+pub fn ridge_mesh(w: &[f64], flanks: Flanks) -> RidgeMesh {
+    let w1 = w[1];
+    ridge_mesh_mapped(w, flanks, &move |_| w1)
 }
 
 /// Signed area of a material triangle (positive when counter-clockwise).

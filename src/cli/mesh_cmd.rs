@@ -23,6 +23,9 @@ pub fn run(a: MeshArgs) -> Result<(), CliError> {
     let q = ridge.mesh.mesh.quality();
     let h = crate::mesh::thickness(config.lambda, config.nu);
     let w = &ridge.mesh.grading;
+    let bis = &ridge.mesh.bisector;
+    let mid = bis.len() / 2;
+    let across_mid = ridge.mesh.mesh.material[bis[mid + 1]][1] - ridge.mesh.mesh.material[bis[mid]][1];
     let summary = serde_json::json!({
         "ridgesim_version": super::VERSION,
         "config": config,
@@ -37,7 +40,7 @@ pub fn run(a: MeshArgs) -> Result<(), CliError> {
         "min_spacing": q.min_spacing,
         "max_spacing": q.max_spacing,
         "vertex_spacing": w[1] - w[0],
-        "across_ridge_spacing_mid": (w[1] - w[0]) * 2.0 * config.flanks.corner_v(),
+        "across_ridge_spacing_mid": across_mid,
         "ridge_width_scale": config.lambda.cbrt(),
         "worst_neighbour_ratio": q.worst_neighbour_ratio,
         "worst_fit_condition": sheet.worst_fit_condition(),

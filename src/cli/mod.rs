@@ -5,6 +5,7 @@
 mod bench;
 mod energy_cmd;
 mod mesh_cmd;
+mod relax_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -20,6 +21,8 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Relax the ridge from its sharp fold to a certified minimum (the main job).
+    Relax(relax_cmd::RelaxArgs),
     /// Build the graded ridge mesh, write it in its sharp-fold start as .vtu, print a summary.
     Mesh(mesh_cmd::MeshArgs),
     /// Evaluate each energy term of a configuration read from a .vtu file.
@@ -44,6 +47,7 @@ impl<E: std::error::Error> From<E> for CliError {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Relax(a) => relax_cmd::run(a),
         Command::Mesh(a) => mesh_cmd::run(a),
         Command::Energy(a) => energy_cmd::run(a),
         Command::Bench(a) => bench::run(a),

@@ -1,7 +1,10 @@
 //! Equilibria (MODEL.md §5): minimisers with a common settings / outcome / error trio.
 //! Newton (the default, certified by LDLᵀ inertia) and the baselines nonlinear CG and L-BFGS.
 
+pub mod cg;
+pub mod lbfgs;
 pub mod ldlt;
+pub mod linesearch;
 pub mod newton;
 
 use crate::energy::Energies;
@@ -134,4 +137,14 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 pub(crate) fn norm(a: &[f64]) -> f64 {
     dot(a, a).sqrt()
+}
+
+/// Run one of the baseline minimisers (nonlinear CG or L-BFGS).
+
+pub fn baseline(model: &crate::energy::Model, q0: &[f64], settings: &SolveSettings, method: Method) -> Result<Minimized, MinimizeError> {
+    match method {
+        Method::Cg => cg::minimize(model, q0, settings),
+        Method::Lbfgs => lbfgs::minimize(model, q0, settings, 10),
+        Method::Newton => newton::minimize(model, q0, settings, &Default::default()),
+    }
 }

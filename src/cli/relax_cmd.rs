@@ -1,0 +1,223 @@
+//! `ridgesim relax`: the resting ridge, certified (MODEL.md §5), and the resting-ridge study.
+
+use super::{CliError, RidgeArgs, print_json};
+use crate::config::{Ridge, RidgeConfig};
+use crate::io::vtu::{DataArray, write_vtu};
+use crate::solve::{Method, MinimizeError, Minimized, SolveSettings};
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub struct RelaxArgs {
+    #[command(flatten)]
+    pub ridge: RidgeArgs,
+    /// Minimiser: newton (certified, default), cg or lbfgs (the baselines).
+    #[arg(long, default_value = "newton")]
+    pub method: String,
+    /// Stop when the reduced gradient norm (units κ/X) is below this, > 0.
+    #[arg(long, default_value_t = 1e-7, allow_hyphen_values = true)]
+    pub tolerance: f64,
+    /// Iteration limit.
+    #[arg(long, default_value_t = 500)]
+    pub max_iterations: usize,
+    /// Output directory: summary.json and sheet.vtu.
+    #[arg(long, default_value = "out/relax")]
+    pub out: PathBuf,
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Resting-ridge study: relax at each of --lambdas (and at resolution + 1) and fit E ∝ λ^b.
+    #[arg(long)]
+    pub sweep: bool,
+    /// λ values of the study (comma separated).
+    #[arg(long, value_delimiter = ',', default_value = "1.25e-3,4e-4,1.25e-4,4e-5,1.77e-5")]
+    pub lambdas: Vec<f64>,
+    /// In the study, skip the refinement column.
+    #[arg(long)]
+    pub no_refine: bool,
+}
+
+/// Run one certified relaxation of a ridge from its sharp fold.
+pub fn relax(ridge: &Ridge, method: Method, settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
+    let q0 = vec![0.0; ridge.model.n_dofs()];
+    match method {
+        Method::Newton => crate::solve::newton::minimize(&ridge.model, &q0, settings, &Default::default()),
+        Method::Cg | Method::Lbfgs => crate::solve::baseline(&ridge.model, &q0, settings, method),
+    }
+}
+
+fn summary_json(ridge: &Ridge, m: &Minimized, method: Method, settings: &SolveSettings, converged: bool) -> serde_json::Value {
+    let x = ridge.model.sheet.positions(&m.q);
+    let obs = crate::observe::ridge_observables(ridge, &x);
+    let c = &ridge.config;
+    serde_json::json!({
+        "ridgesim_version": super::VERSION,
+        "config": c,
+        "solver": { "method": method, "settings": settings },
+        "lambda": c.lambda,
+        "dihedral_deg": c.dihedral_deg,
+        "flanks": c.flanks,
+        "resolution": c.resolution,
+        "nodes": ridge.model.sheet.n_nodes(),
+        "triangles": ridge.model.sheet.mesh.triangles.len(),
+        "dofs": ridge.model.n_dofs(),
+        "energy": m.energies,
+        "bending_to_stretching": m.energies.bending / m.energies.stretching,
+        "vertex_distance": obs.vertex_distance,
+        "vertex_insets": obs.insets,
+        "flank_displacement": obs.flank_displacement,
+        "thickness_h": ridge.model.material.thickness(),
+        "gradient_norm": m.gradient_norm,
+        "last_energy_change": m.last_energy_change,
+        "stable": m.stable,
+        "negative_eigenvalues": m.negative_eigenvalues,
+        "converged": converged,
+        "reason": m.reason,
+        "iterations": m.iterations,
+        "seconds": m.seconds,
+        "mesh_file": "sheet.vtu",
+    })
+}
+
+/// Write sheet.vtu (positions, displacement, per-triangle fields) and summary.json.
+pub fn write_state(dir: &Path, ridge: &Ridge, m: &Minimized, summary: &serde_json::Value) -> Result<(), CliError> {
+    let sheet = &ridge.model.sheet;
+    let x = sheet.positions(&m.q);
+    let f = ridge.model.triangle_fields(&m.q);
+    let mut vtu = super::mesh_cmd::sheet_vtu(sheet, &x, summary);
+    vtu.point_data.push(DataArray {
+        name: "displacement".into(),
+        components: 3,
+        values: x.iter().zip(&sheet.x0).flat_map(|(a, b)| crate::vec3::sub(*a, *b)).collect(),
+    });
+    let total: Vec<f64> = f.bending_density.iter().zip(&f.stretching_density).map(|(a, b)| a + b).collect();
+    vtu.cell_data.extend([
+        DataArray { name: "bending_density".into(), components: 1, values: f.bending_density },
+        DataArray { name: "stretching_density".into(), components: 1, values: f.stretching_density },
+        DataArray { name: "energy_density".into(), components: 1, values: total },
+        DataArray { name: "strain".into(), components: 3, values: f.strain.iter().flatten().copied().collect() },
+        DataArray { name: "curvature".into(), components: 3, values: f.curvature.iter().flatten().copied().collect() },
+    ]);
+    write_vtu(&dir.join("sheet.vtu"), &vtu).map_err(|e| CliError::Failed(e.to_string()))?;
+    let text = serde_json::to_string_pretty(summary).unwrap_or_default();
+    crate::io::write_atomic(&dir.join("summary.json"), text.as_bytes()).map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
+    Ok(())
+}
+
+fn settings_from(a: &RelaxArgs) -> Result<SolveSettings, CliError> {
+    crate::error::positive("tolerance", a.tolerance)?;
+    Ok(SolveSettings { tolerance: a.tolerance, max_iterations: a.max_iterations, progress: !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr()), ..Default::default() })
+}
+
+pub fn run(a: RelaxArgs) -> Result<(), CliError> {
+    let method: Method = a.method.parse()?;
+    let config = a.ridge.config()?;
+    let settings = settings_from(&a)?;
+    if a.sweep {
+        return sweep(&a, config, method, &settings);
+    }
+    let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+    let (m, converged, err) = match relax(&ridge, method, &settings) {
+        Ok(m) => (m, true, None),
+        Err(e) => match e.last_state() {
+            Some(s) => (s.clone(), false, Some(e.to_string())),
+            None => return Err(CliError::Failed(e.to_string())),
+        },
+    };
+    let converged = converged && (m.stable || method != Method::Newton);
+    let summary = summary_json(&ridge, &m, method, &settings, converged);
+    write_state(&a.out, &ridge, &m, &summary)?;
+    if a.json {
+        print_json(&summary);
+    } else {
+        let e = &m.energies;
+        println!("ridgesim {} relax: λ = {:e}, dihedral {}°, {} flanks, resolution {} ({} nodes)", super::VERSION, config.lambda, config.dihedral_deg, config.flanks.name(), config.resolution, ridge.model.sheet.n_nodes());
+        println!("  energy: bending {:.6}  stretching {:.6}  total {:.6}  (B/S = {:.3})", e.bending, e.stretching, e.total, e.bending / e.stretching);
+        println!("  vertex distance {:.6}   insets {:.4e} {:.4e}", summary["vertex_distance"].as_f64().unwrap_or(f64::NAN), summary["vertex_insets"][0].as_f64().unwrap_or(f64::NAN), summary["vertex_insets"][1].as_f64().unwrap_or(f64::NAN));
+        println!("  {} iterations, |g| = {:.2e}, last ΔE = {:.2e}, {}, {:.2} s", m.iterations, m.gradient_norm, m.last_energy_change, if m.stable { "certified minimum (no negative Hessian eigenvalue)" } else { "NOT certified" }, m.seconds);
+        println!("  wrote {}/summary.json, {}/sheet.vtu", a.out.display(), a.out.display());
+    }
+    match err {
+        None if converged => Ok(()),
+        None => Err(CliError::Failed("the minimiser stopped at a state that is not a certified minimum; its last state was written but is not a result".into())),
+        Some(e) => Err(CliError::Failed(format!("{e}; the last state was written to {} but is not a result", a.out.display()))),
+    }
+}
+
+/// Least-squares fit of log E = a + b log λ.
+pub fn power_fit(lambdas: &[f64], energies: &[f64]) -> (f64, f64) {
+    let n = lambdas.len() as f64;
+    let xs: Vec<f64> = lambdas.iter().map(|l| l.ln()).collect();
+    let ys: Vec<f64> = energies.iter().map(|e| e.ln()).collect();
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
+    let b = sxy / sxx;
+    ((my - b * mx).exp(), b)
+}
+
+fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSettings) -> Result<(), CliError> {
+    let mut rows = Vec::new();
+    let mut csv = String::from("lambda,resolution,nodes,energy_total,energy_bending,energy_stretching,bending_to_stretching,vertex_distance,inset_a,inset_b,iterations,seconds,stable,refined_resolution,refined_energy,refinement_change\n");
+    for &lambda in &a.lambdas {
+        let config = RidgeConfig { lambda, ..base };
+        config.validate()?;
+        let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+        let m = relax(&ridge, method, settings).map_err(|e| CliError::Failed(format!("λ = {lambda:e}: {e}")))?;
+        let x = ridge.model.sheet.positions(&m.q);
+        let obs = crate::observe::ridge_observables(&ridge, &x);
+        let (rres, renergy) = if a.no_refine {
+            (0, f64::NAN)
+        } else {
+            let fine = RidgeConfig { resolution: config.resolution + 1, ..config };
+            let fr = fine.build().map_err(|e| CliError::Input(e.to_string()))?;
+            let fm = relax(&fr, method, settings).map_err(|e| CliError::Failed(format!("λ = {lambda:e} refined: {e}")))?;
+            (fine.resolution, fm.energies.total)
+        };
+        let change = (renergy - m.energies.total) / m.energies.total;
+        let e = m.energies;
+        if !a.quiet && !a.json {
+            eprintln!("  λ = {lambda:.3e}: E = {:.6} (B/S {:.3}), {} its, {:.1} s; refined E = {renergy:.6} ({:+.3}%)", e.total, e.bending / e.stretching, m.iterations, m.seconds, change * 100.0);
+        }
+        csv += &format!(
+            "{lambda:e},{},{},{},{},{},{},{},{},{},{},{},{},{rres},{renergy},{change}\n",
+            config.resolution,
+            ridge.model.sheet.n_nodes(),
+            e.total,
+            e.bending,
+            e.stretching,
+            e.bending / e.stretching,
+            obs.vertex_distance,
+            obs.insets[0],
+            obs.insets[1],
+            m.iterations,
+            m.seconds,
+            m.stable
+        );
+        rows.push(serde_json::json!({"lambda": lambda, "energy": e, "observables": obs, "iterations": m.iterations, "seconds": m.seconds, "stable": m.stable, "refined_resolution": rres, "refined_energy": renergy, "refinement_change": change}));
+    }
+    let ls: Vec<f64> = a.lambdas.clone();
+    let es: Vec<f64> = rows.iter().map(|r| r["energy"]["total"].as_f64().unwrap_or(f64::NAN)).collect();
+    let insets: Vec<f64> = rows.iter().map(|r| r["observables"]["insets"][0].as_f64().unwrap_or(f64::NAN)).collect();
+    let (prefactor, b) = power_fit(&ls, &es);
+    let (_, b_inset) = power_fit(&ls, &insets);
+    let summary = serde_json::json!({
+        "ridgesim_version": super::VERSION,
+        "config": base,
+        "method": method,
+        "rows": rows,
+        "fit": { "prefactor": prefactor, "exponent_b": b, "paper_b": -0.32, "theory_b": -1.0 / 3.0, "inset_exponent": b_inset },
+    });
+    crate::io::write_atomic(&a.out.join("sweep.csv"), csv.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+    crate::io::write_atomic(&a.out.join("sweep.json"), serde_json::to_string_pretty(&summary).unwrap_or_default().as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+    if a.json {
+        print_json(&summary);
+    } else {
+        print!("{csv}");
+        println!("fit: E = {prefactor:.4} λ^{b:.4}   (paper b = −0.32, theory −1/3); vertex inset ∝ λ^{b_inset:.3}");
+        println!("wrote {}/sweep.csv, {}/sweep.json", a.out.display(), a.out.display());
+    }
+    Ok(())
+}

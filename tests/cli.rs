@@ -1,0 +1,98 @@
+//! The command line: outputs, keys scripts rely on, and bad input (exit code 2, one line).
+
+use std::process::Command;
+
+fn ridgesim(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ridgesim")).args(args).output().unwrap()
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("ridgesim-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn bad_options_exit_2_with_a_one_line_error_naming_the_option() {
+    let out = tmp("bad");
+    let o = out.to_str().unwrap();
+    for (args, field) in [
+        (vec!["mesh", "--lambda", "0", "--out", o], "lambda"),
+        (vec!["mesh", "--lambda", "-1e-3", "--out", o], "lambda"),
+        (vec!["mesh", "--lambda", "NaN", "--out", o], "lambda"),
+        (vec!["mesh", "--dihedral", "200", "--out", o], "dihedral"),
+        (vec!["mesh", "--resolution", "0", "--out", o], "resolution"),
+        (vec!["mesh", "--flanks", "medium", "--out", o], "flanks"),
+        (vec!["relax", "--lambda", "0", "--out", o], "lambda"),
+        (vec!["relax", "--method", "sgd", "--out", o], "method"),
+        (vec!["relax", "--tolerance", "-1", "--out", o], "tolerance"),
+        (vec!["energy", "--mesh", "/nonexistent.vtu"], "nonexistent"),
+    ] {
+        let r = ridgesim(&args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(field), "{args:?}: {err}");
+        assert!(!err.contains("panicked"));
+    }
+}
+
+#[test]
+fn mesh_then_energy_round_trip() {
+    let out = tmp("mesh");
+    let r = ridgesim(&["mesh", "--lambda", "1e-2", "--resolution", "1", "--out", out.to_str().unwrap(), "--json"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    for key in ["nodes", "triangles", "min_spacing", "max_spacing", "worst_neighbour_ratio", "ridgesim_version", "config"] {
+        assert!(!j[key].is_null(), "missing {key}");
+    }
+    let vtu = out.join("mesh.vtu");
+    let r = ridgesim(&["energy", "--mesh", vtu.to_str().unwrap(), "--lambda", "1e-2", "--json"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let e: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    // The sharp fold is an isometry: no stretching; bending only.
+    assert!(e["energy"]["stretching"].as_f64().unwrap() < 1e-12);
+    assert!(e["energy"]["bending"].as_f64().unwrap() > 1.0);
+    assert!(e["gradient_norm"].as_f64().unwrap() > 0.0);
+    // A truncated file is a clear error, exit 2.
+    let text = std::fs::read_to_string(&vtu).unwrap();
+    let cut = out.join("cut.vtu");
+    std::fs::write(&cut, &text[..text.len() / 2]).unwrap();
+    let r = ridgesim(&["energy", "--mesh", cut.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("cut.vtu"));
+}
+
+#[test]
+fn relax_writes_a_certified_summary_and_the_sheet() {
+    let out = tmp("relax");
+    let r = ridgesim(&["relax", "--lambda", "1e-2", "--resolution", "1", "--out", out.to_str().unwrap(), "--json"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    for key in ["lambda", "dihedral_deg", "flanks", "nodes", "triangles", "vertex_distance", "gradient_norm", "stable", "iterations", "seconds", "ridgesim_version"] {
+        assert!(!j[key].is_null(), "missing {key}");
+    }
+    for key in ["bending", "stretching", "potential", "total"] {
+        assert!(j["energy"][key].is_number(), "missing energy.{key}");
+    }
+    assert_eq!(j["stable"], true);
+    let on_disk: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(on_disk["energy"], j["energy"]);
+    let vtu = ridgesim::io::vtu::read_vtu(&out.join("sheet.vtu")).unwrap();
+    for f in ["bending_density", "stretching_density", "energy_density", "strain", "curvature"] {
+        assert!(vtu.cell_array(f).is_some(), "missing cell field {f}");
+    }
+    assert!(vtu.point_array("displacement").is_some());
+    assert!(vtu.metadata.iter().any(|(k, v)| k == "summary" && v.contains("ridgesim_version")));
+}
+
+#[test]
+fn relax_that_cannot_converge_says_so_and_still_writes_its_state() {
+    let out = tmp("noconv");
+    let r = ridgesim(&["relax", "--lambda", "1e-2", "--resolution", "1", "--max-iterations", "2", "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("not a result"));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(j["converged"], false);
+    assert_eq!(j["stable"], false);
+}
