@@ -53,3 +53,29 @@ impl RidgeConfig {
         Ok(Ridge { config: *self, geometry, mesh, model })
     }
 }
+
+impl Ridge {
+    /// Starting guess for the resting ridge: the sharp fold with each flank displaced outward
+    /// along its normal by 0.5 λ^{1/3}, ramped in over the ridge width λ^{1/3} from the
+    /// ridge-line. At rest the flanks sit displaced outward along their two soft modes
+    /// (MODEL.md §5, ~0.05 at λ = 1e-3); from the plain sharp fold the minimiser can fall into a
+    /// metastable state with the flanks displaced inward (E ≈ 6% higher at λ = 1e-3).
+    pub fn rest_guess(&self) -> Vec<f64> {
+        let width = self.config.lambda.cbrt();
+        let amplitude = 0.5 * width;
+        let sheet = &self.model.sheet;
+        let x: Vec<crate::vec3::Vec3> = (0..sheet.n_nodes())
+            .map(|i| {
+                let v = sheet.mesh.material[i][1];
+                if v == 0.0 {
+                    return sheet.x0[i];
+                }
+                let n = self.geometry.flank_normal(if v > 0.0 { 1 } else { -1 });
+                let out = if n[2] >= 0.0 { 1.0 } else { -1.0 };
+                let ramp = (v.abs() / width).min(1.0);
+                crate::vec3::add(sheet.x0[i], crate::vec3::scale(out * amplitude * ramp, n))
+            })
+            .collect();
+        sheet.reduce(&x)
+    }
+}

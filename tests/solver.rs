@@ -63,3 +63,26 @@ fn a_non_finite_start_is_caught() {
     let q0 = vec![0.0; model.n_dofs()];
     assert!(matches!(newton::minimize(&model, &q0, &SolveSettings::default(), &Default::default()), Err(MinimizeError::NonFinite { .. })));
 }
+
+/// The resting ridge is multistable (MODEL.md §5): the rest state has the flanks displaced
+/// outward along their soft modes; from the plain sharp fold Newton falls into a certified but
+/// higher branch with the flanks displaced inward. The default start finds the lower one.
+#[test]
+fn the_default_start_finds_the_outward_rest_state_below_the_inward_branch() {
+    let ridge = ridgesim::config::RidgeConfig { lambda: 1e-3, resolution: 1, ..Default::default() }.build().unwrap();
+    let settings = SolveSettings::default();
+    let outward = newton::minimize(&ridge.model, &ridge.rest_guess(), &settings, &Default::default()).unwrap();
+    let sharp = newton::minimize(&ridge.model, &vec![0.0; ridge.model.n_dofs()], &settings, &Default::default()).unwrap();
+    assert!(outward.stable && sharp.stable);
+    assert!(outward.energies.total < 0.97 * sharp.energies.total, "{} vs {}", outward.energies.total, sharp.energies.total);
+    let obs_out = ridgesim::observe::ridge_observables(&ridge, &ridge.model.sheet.positions(&outward.q));
+    let obs_in = ridgesim::observe::ridge_observables(&ridge, &ridge.model.sheet.positions(&sharp.q));
+    // MODEL.md §5: outward by ~0.05 at λ = 1e-3.
+    for d in obs_out.flank_displacement {
+        assert!(d > 0.03 && d < 0.07, "outward branch flank displacement {d}");
+    }
+    assert!(obs_in.flank_displacement.iter().all(|&d| d < 0.0));
+    // Lobkovsky's virial ratio: bending ≈ 5× stretching (≈ 5.8 at λ = 1e-3).
+    let ratio = outward.energies.bending / outward.energies.stretching;
+    assert!(ratio > 4.5 && ratio < 6.5, "B/S = {ratio}");
+}

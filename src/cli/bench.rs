@@ -16,6 +16,13 @@ pub struct BenchArgs {
     pub threads: Vec<usize>,
     #[arg(long)]
     pub json: bool,
+    /// Instead of assembly: relax with Newton, then run the CG and L-BFGS baselines on the same
+    /// mesh from the same start to Newton's final gradient norm, side by side.
+    #[arg(long)]
+    pub solvers: bool,
+    /// Wall-clock limit per baseline run in seconds (with --solvers).
+    #[arg(long, default_value_t = 300.0)]
+    pub time_limit: f64,
 }
 
 fn best<F: FnMut()>(repeat: usize, mut f: F) -> f64 {
@@ -29,6 +36,9 @@ fn best<F: FnMut()>(repeat: usize, mut f: F) -> f64 {
 }
 
 pub fn run(a: BenchArgs) -> Result<(), CliError> {
+    if a.solvers {
+        return solvers(&a);
+    }
     let config = a.ridge.config()?;
     let t0 = Instant::now();
     let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
@@ -90,6 +100,50 @@ pub fn run(a: BenchArgs) -> Result<(), CliError> {
                 r["energy_gradient_s"].as_f64().unwrap_or(0.0) * 1e3,
                 r["energy_gradient_hessian_s"].as_f64().unwrap_or(0.0) * 1e3
             );
+        }
+    }
+    Ok(())
+}
+
+/// Newton against the baselines to the same final gradient norm (issue 3).
+fn solvers(a: &BenchArgs) -> Result<(), CliError> {
+    use crate::solve::{Method, SolveSettings};
+    let config = a.ridge.config()?;
+    crate::error::positive("time-limit", a.time_limit)?;
+    let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+    let q0 = ridge.rest_guess();
+    let newton = crate::solve::newton::minimize(&ridge.model, &q0, &SolveSettings::default(), &Default::default())
+        .map_err(|e| CliError::Failed(format!("newton: {e}")))?;
+    let target = newton.gradient_norm.max(SolveSettings::default().tolerance);
+    let mut rows = vec![serde_json::json!({"method": "newton", "seconds": newton.seconds, "iterations": newton.iterations,
+        "gradient_norm": newton.gradient_norm, "energy": newton.energies.total, "converged": true, "stable": newton.stable})];
+    for method in [Method::Lbfgs, Method::Cg] {
+        let settings = SolveSettings { tolerance: target, max_iterations: usize::MAX, time_limit: a.time_limit, ..Default::default() };
+        let (m, converged) = match crate::solve::baseline(&ridge.model, &q0, &settings, method) {
+            Ok(m) => (m, true),
+            Err(e) => match e.last_state() {
+                Some(s) => (s.clone(), false),
+                None => return Err(CliError::Failed(format!("{method:?}: {e}"))),
+            },
+        };
+        rows.push(serde_json::json!({"method": method, "seconds": m.seconds, "iterations": m.iterations,
+            "gradient_norm": m.gradient_norm, "energy": m.energies.total, "converged": converged,
+            "speedup_of_newton": m.seconds / newton.seconds}));
+    }
+    let summary = serde_json::json!({"ridgesim_version": super::VERSION, "config": config, "nodes": ridge.model.sheet.n_nodes(),
+        "target_gradient_norm": target, "time_limit_s": a.time_limit, "runs": rows});
+    if a.json {
+        print_json(&summary);
+    } else {
+        println!("ridgesim {} bench --solvers: λ = {:e}, resolution {} ({} nodes), target |g| = {:.2e}, limit {} s",
+            super::VERSION, config.lambda, config.resolution, ridge.model.sheet.n_nodes(), target, a.time_limit);
+        println!("  method   seconds     iterations   |g|         energy          converged   Newton speed-up");
+        for r in &rows {
+            let conv = r["converged"].as_bool().unwrap_or(false);
+            let speed = r["speedup_of_newton"].as_f64().map_or("—".to_string(), |s| format!("{}{s:.0}×", if conv { "" } else { "> " }));
+            println!("  {:<7}  {:>9.2}  {:>11}   {:.2e}    {:.10}   {:<9}   {speed}",
+                r["method"].as_str().unwrap_or(""), r["seconds"].as_f64().unwrap_or(0.0), r["iterations"],
+                r["gradient_norm"].as_f64().unwrap_or(0.0), r["energy"].as_f64().unwrap_or(0.0), conv);
         }
     }
     Ok(())

@@ -27,7 +27,7 @@ pub enum Command {
     Mesh(mesh_cmd::MeshArgs),
     /// Evaluate each energy term of a configuration read from a .vtu file.
     Energy(energy_cmd::EnergyArgs),
-    /// Time energy, gradient and Hessian assembly (1 and 2 threads, side by side).
+    /// Benchmarks: assembly (1 and 2 threads side by side), or with --solvers Newton vs CG / L-BFGS.
     Bench(bench::BenchArgs),
 }
 

@@ -19,6 +19,10 @@ pub struct RelaxArgs {
     /// Iteration limit.
     #[arg(long, default_value_t = 500)]
     pub max_iterations: usize,
+    /// Starting state: outward (sharp fold with the flanks displaced outward, the default), sharp
+    /// (the plain sharp fold), or both (relax from each, keep the lower certified minimum).
+    #[arg(long, default_value = "outward")]
+    pub start: String,
     /// Output directory: summary.json and sheet.vtu.
     #[arg(long, default_value = "out/relax")]
     pub out: PathBuf,
@@ -39,23 +43,60 @@ pub struct RelaxArgs {
     pub no_refine: bool,
 }
 
-/// Run one certified relaxation of a ridge from its sharp fold.
-pub fn relax(ridge: &Ridge, method: Method, settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
-    let q0 = vec![0.0; ridge.model.n_dofs()];
-    match method {
-        Method::Newton => crate::solve::newton::minimize(&ridge.model, &q0, settings, &Default::default()),
-        Method::Cg | Method::Lbfgs => crate::solve::baseline(&ridge.model, &q0, settings, method),
+/// Where a relaxation starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Start {
+    Outward,
+    Sharp,
+    Both,
+}
+
+impl std::str::FromStr for Start {
+    type Err = crate::error::InputError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "outward" => Ok(Start::Outward),
+            "sharp" => Ok(Start::Sharp),
+            "both" => Ok(Start::Both),
+            _ => Err(crate::error::InputError::new("start", format!("got '{s}', allowed: outward, sharp, both"))),
+        }
     }
 }
 
-fn summary_json(ridge: &Ridge, m: &Minimized, method: Method, settings: &SolveSettings, converged: bool) -> serde_json::Value {
+fn relax_from(ridge: &Ridge, q0: &[f64], method: Method, settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
+    match method {
+        Method::Newton => crate::solve::newton::minimize(&ridge.model, q0, settings, &Default::default()),
+        Method::Cg | Method::Lbfgs => crate::solve::baseline(&ridge.model, q0, settings, method),
+    }
+}
+
+/// Relax a ridge. The resting ridge is multistable: besides the rest state with the flanks
+/// displaced outward (MODEL.md §5) there is a branch with the flanks displaced inward, lower only
+/// for thick sheets (λ ≳ 5e-3); `Start::Both` relaxes from each start and keeps the lower.
+pub fn relax(ridge: &Ridge, method: Method, settings: &SolveSettings, start: Start) -> Result<Minimized, MinimizeError> {
+    match start {
+        Start::Outward => relax_from(ridge, &ridge.rest_guess(), method, settings),
+        Start::Sharp => relax_from(ridge, &vec![0.0; ridge.model.n_dofs()], method, settings),
+        Start::Both => {
+            let a = relax_from(ridge, &ridge.rest_guess(), method, settings)?;
+            let b = relax_from(ridge, &vec![0.0; ridge.model.n_dofs()], method, settings)?;
+            let (mut best, other) = if b.energies.total < a.energies.total { (b, a) } else { (a, b) };
+            best.iterations += other.iterations;
+            best.seconds += other.seconds;
+            Ok(best)
+        }
+    }
+}
+
+fn summary_json(ridge: &Ridge, m: &Minimized, method: Method, settings: &SolveSettings, start: Start, converged: bool) -> serde_json::Value {
     let x = ridge.model.sheet.positions(&m.q);
     let obs = crate::observe::ridge_observables(ridge, &x);
     let c = &ridge.config;
     serde_json::json!({
         "ridgesim_version": super::VERSION,
         "config": c,
-        "solver": { "method": method, "settings": settings },
+        "solver": { "method": method, "settings": settings, "start": start },
         "lambda": c.lambda,
         "dihedral_deg": c.dihedral_deg,
         "flanks": c.flanks,
@@ -113,13 +154,14 @@ fn settings_from(a: &RelaxArgs) -> Result<SolveSettings, CliError> {
 
 pub fn run(a: RelaxArgs) -> Result<(), CliError> {
     let method: Method = a.method.parse()?;
+    let start: Start = a.start.parse()?;
     let config = a.ridge.config()?;
     let settings = settings_from(&a)?;
     if a.sweep {
-        return sweep(&a, config, method, &settings);
+        return sweep(&a, config, method, &settings, start);
     }
     let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
-    let (m, converged, err) = match relax(&ridge, method, &settings) {
+    let (m, converged, err) = match relax(&ridge, method, &settings, start) {
         Ok(m) => (m, true, None),
         Err(e) => match e.last_state() {
             Some(s) => (s.clone(), false, Some(e.to_string())),
@@ -127,7 +169,7 @@ pub fn run(a: RelaxArgs) -> Result<(), CliError> {
         },
     };
     let converged = converged && (m.stable || method != Method::Newton);
-    let summary = summary_json(&ridge, &m, method, &settings, converged);
+    let summary = summary_json(&ridge, &m, method, &settings, start, converged);
     write_state(&a.out, &ridge, &m, &summary)?;
     if a.json {
         print_json(&summary);
@@ -158,14 +200,14 @@ pub fn power_fit(lambdas: &[f64], energies: &[f64]) -> (f64, f64) {
     ((my - b * mx).exp(), b)
 }
 
-fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSettings) -> Result<(), CliError> {
+fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSettings, start: Start) -> Result<(), CliError> {
     let mut rows = Vec::new();
     let mut csv = String::from("lambda,resolution,nodes,energy_total,energy_bending,energy_stretching,bending_to_stretching,vertex_distance,inset_a,inset_b,iterations,seconds,stable,refined_resolution,refined_energy,refinement_change\n");
     for &lambda in &a.lambdas {
         let config = RidgeConfig { lambda, ..base };
         config.validate()?;
         let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
-        let m = relax(&ridge, method, settings).map_err(|e| CliError::Failed(format!("λ = {lambda:e}: {e}")))?;
+        let m = relax(&ridge, method, settings, start).map_err(|e| CliError::Failed(format!("λ = {lambda:e}: {e}")))?;
         let x = ridge.model.sheet.positions(&m.q);
         let obs = crate::observe::ridge_observables(&ridge, &x);
         let (rres, renergy) = if a.no_refine {
@@ -173,7 +215,7 @@ fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSetti
         } else {
             let fine = RidgeConfig { resolution: config.resolution + 1, ..config };
             let fr = fine.build().map_err(|e| CliError::Input(e.to_string()))?;
-            let fm = relax(&fr, method, settings).map_err(|e| CliError::Failed(format!("λ = {lambda:e} refined: {e}")))?;
+            let fm = relax(&fr, method, settings, start).map_err(|e| CliError::Failed(format!("λ = {lambda:e} refined: {e}")))?;
             (fine.resolution, fm.energies.total)
         };
         let change = (renergy - m.energies.total) / m.energies.total;
