@@ -7,6 +7,7 @@ pub mod energy;
 pub mod error;
 pub mod geometry;
 pub mod io;
+pub mod load;
 pub mod mesh;
 pub mod observe;
 pub mod sheet;

@@ -39,3 +39,138 @@ pub fn ridge_observables(ridge: &Ridge, x: &[Vec3]) -> RidgeObservables {
     }
     RidgeObservables { vertex_distance: norm(sub(x[b], x[a])), insets, flank_displacement: flank }
 }
+
+/// Ridge-line and bisector profiles (MODEL.md §7), from the triangles on either side of each
+/// mesh segment of the line.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct RidgeProfile {
+    /// Position along the ridge, s ∈ [0, 1] from A to B (segment midpoints).
+    pub s: Vec<f64>,
+    /// Longitudinal Green strain ε_ss (along u).
+    pub strain: Vec<f64>,
+    /// Transverse curvature C_⊥ (C_vv).
+    pub curvature: Vec<f64>,
+    /// Longitudinal curvature C_ss (C_uu): a new transverse ridge shows here after buckling.
+    pub longitudinal_curvature: Vec<f64>,
+    /// |ε_ss| / (h C_⊥), to compare with the cylinder value 0.61 (MODEL.md §8).
+    pub ratio: Vec<f64>,
+    /// Bisector u = 0: positions v and transverse curvature C_vv.
+    pub bisector_v: Vec<f64>,
+    pub bisector_curvature: Vec<f64>,
+}
+
+/// Averages of per-triangle fields over the triangles touching both ends of each segment.
+fn line_averages(ridge: &Ridge, line: &[usize], strain: &[[f64; 3]], curvature: &[[f64; 3]]) -> Vec<([f64; 3], [f64; 3])> {
+    let mesh = &ridge.model.sheet.mesh;
+    let mut node_tris: std::collections::HashMap<usize, Vec<usize>> = std::collections::HashMap::new();
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        for &n in tri {
+            if line.contains(&n) {
+                node_tris.entry(n).or_default().push(t);
+            }
+        }
+    }
+    line.windows(2)
+        .map(|w| {
+            let empty = Vec::new();
+            let tris: Vec<usize> = node_tris.get(&w[0]).unwrap_or(&empty).iter().copied().filter(|t| mesh.triangles[*t].contains(&w[1])).collect();
+            let mut e = [0.0; 3];
+            let mut c = [0.0; 3];
+            for &t in &tris {
+                for k in 0..3 {
+                    e[k] += strain[t][k] / tris.len() as f64;
+                    c[k] += curvature[t][k] / tris.len() as f64;
+                }
+            }
+            (e, c)
+        })
+        .collect()
+}
+
+pub fn ridge_profile(ridge: &Ridge, q: &[f64], _x: &[Vec3]) -> RidgeProfile {
+    let fields = ridge.model.triangle_fields(q);
+    let h = ridge.model.material.thickness();
+    let material = &ridge.model.sheet.mesh.material;
+    let line = &ridge.mesh.ridge_line;
+    let mut p = RidgeProfile::default();
+    for (k, (e, c)) in line_averages(ridge, line, &fields.strain, &fields.curvature).into_iter().enumerate() {
+        let u = 0.5 * (material[line[k]][0] + material[line[k + 1]][0]);
+        p.s.push(u + 0.5);
+        p.strain.push(e[0]);
+        p.curvature.push(c[2]);
+        p.longitudinal_curvature.push(c[0]);
+        p.ratio.push(e[0].abs() / (h * c[2].abs()).max(1e-300));
+    }
+    let bis = &ridge.mesh.bisector;
+    for (k, (_, c)) in line_averages(ridge, bis, &fields.strain, &fields.curvature).into_iter().enumerate() {
+        p.bisector_v.push(0.5 * (material[bis[k]][1] + material[bis[k + 1]][1]));
+        p.bisector_curvature.push(c[2]);
+    }
+    p
+}
+
+impl RidgeProfile {
+    /// Full width at half maximum of |C_⊥| on the bisector (the ridge width, MODEL.md §7).
+    pub fn ridge_width(&self) -> f64 {
+        let c: Vec<f64> = self.bisector_curvature.iter().map(|c| c.abs()).collect();
+        let Some((imax, &cmax)) = c.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)) else { return f64::NAN };
+        let half = 0.5 * cmax;
+        let cross = |range: &mut dyn Iterator<Item = usize>| -> f64 {
+            let mut prev = imax;
+            for i in range {
+                if c[i] < half {
+                    // Linear interpolation between prev and i.
+                    let t = (c[prev] - half) / (c[prev] - c[i]);
+                    return self.bisector_v[prev] + t * (self.bisector_v[i] - self.bisector_v[prev]);
+                }
+                prev = i;
+            }
+            self.bisector_v[prev]
+        };
+        let hi = cross(&mut (imax + 1..c.len()));
+        let lo = cross(&mut (0..imax).rev());
+        hi - lo
+    }
+
+    /// Is segment i one of the two that touch the ridge midpoint? The midpoint node has only
+    /// four triangles and shows a curvature dimple (MODEL.md §3): not an observable.
+    fn at_midpoint(&self, i: usize) -> bool {
+        let mid = self.s.len() / 2;
+        i + 1 == mid || i == mid
+    }
+
+    /// Peak of |ε_ss|/(h C_⊥) over the middle of the ridge (0.1 ≤ s ≤ 0.9, away from the vertex
+    /// cores, without the two midpoint segments).
+    pub fn max_ratio(&self) -> f64 {
+        (0..self.s.len()).filter(|&i| (self.s[i] - 0.5).abs() <= 0.4 && !self.at_midpoint(i)).map(|i| self.ratio[i]).fold(0.0, f64::max)
+    }
+
+    /// Position of a new transverse ridge: the peak of |C_ss| away from the vertex cores, as a
+    /// fraction of the ridge length from the nearer vertex.
+    pub fn buckle_position(&self) -> f64 {
+        let best = self
+            .s
+            .iter()
+            .zip(&self.longitudinal_curvature)
+            .filter(|(s, _)| (**s - 0.5).abs() <= 0.45)
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+        best.map_or(f64::NAN, |(s, _)| s.min(1.0 - s))
+    }
+
+    /// CSV text of the ridge-line profile.
+    pub fn ridge_csv(&self) -> String {
+        let mut out = String::from("s,strain_ss,curvature_perp,curvature_ss,ratio_over_h\n");
+        for i in 0..self.s.len() {
+            out += &format!("{},{},{},{},{}\n", self.s[i], self.strain[i], self.curvature[i], self.longitudinal_curvature[i], self.ratio[i]);
+        }
+        out
+    }
+
+    pub fn bisector_csv(&self) -> String {
+        let mut out = String::from("v,curvature_perp\n");
+        for i in 0..self.bisector_v.len() {
+            out += &format!("{},{}\n", self.bisector_v[i], self.bisector_curvature[i]);
+        }
+        out
+    }
+}

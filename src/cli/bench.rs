@@ -23,6 +23,9 @@ pub struct BenchArgs {
     /// Wall-clock limit per baseline run in seconds (with --solvers).
     #[arg(long, default_value_t = 300.0)]
     pub time_limit: f64,
+    /// Baselines to run with --solvers (comma separated: lbfgs, cg).
+    #[arg(long, value_delimiter = ',', default_value = "lbfgs,cg")]
+    pub baselines: Vec<String>,
 }
 
 fn best<F: FnMut()>(repeat: usize, mut f: F) -> f64 {
@@ -117,7 +120,8 @@ fn solvers(a: &BenchArgs) -> Result<(), CliError> {
     let target = newton.gradient_norm.max(SolveSettings::default().tolerance);
     let mut rows = vec![serde_json::json!({"method": "newton", "seconds": newton.seconds, "iterations": newton.iterations,
         "gradient_norm": newton.gradient_norm, "energy": newton.energies.total, "converged": true, "stable": newton.stable})];
-    for method in [Method::Lbfgs, Method::Cg] {
+    let methods: Vec<Method> = a.baselines.iter().map(|m| m.parse()).collect::<Result<_, _>>()?;
+    for method in methods {
         let settings = SolveSettings { tolerance: target, max_iterations: usize::MAX, time_limit: a.time_limit, ..Default::default() };
         let (m, converged) = match crate::solve::baseline(&ridge.model, &q0, &settings, method) {
             Ok(m) => (m, true),

@@ -3,6 +3,7 @@
 //! writes results atomically.
 
 mod bench;
+mod buckle_cmd;
 mod energy_cmd;
 mod mesh_cmd;
 mod relax_cmd;
@@ -23,6 +24,8 @@ pub struct Cli {
 pub enum Command {
     /// Relax the ridge from its sharp fold to a certified minimum (the main job).
     Relax(relax_cmd::RelaxArgs),
+    /// Push on the ridge's vertices until it buckles; threshold, path and observables.
+    Buckle(buckle_cmd::BuckleArgs),
     /// Build the graded ridge mesh, write it in its sharp-fold start as .vtu, print a summary.
     Mesh(mesh_cmd::MeshArgs),
     /// Evaluate each energy term of a configuration read from a .vtu file.
@@ -48,6 +51,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Relax(a) => relax_cmd::run(a),
+        Command::Buckle(a) => buckle_cmd::run(a),
         Command::Mesh(a) => mesh_cmd::run(a),
         Command::Energy(a) => energy_cmd::run(a),
         Command::Bench(a) => bench::run(a),

@@ -124,6 +124,14 @@ fn summary_json(ridge: &Ridge, m: &Minimized, method: Method, settings: &SolveSe
 
 /// Write sheet.vtu (positions, displacement, per-triangle fields) and summary.json.
 pub fn write_state(dir: &Path, ridge: &Ridge, m: &Minimized, summary: &serde_json::Value) -> Result<(), CliError> {
+    write_vtu_state(&dir.join("sheet.vtu"), ridge, m, summary)?;
+    let text = serde_json::to_string_pretty(summary).unwrap_or_default();
+    crate::io::write_atomic(&dir.join("summary.json"), text.as_bytes()).map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
+    Ok(())
+}
+
+/// One state as a .vtu: positions, displacement, per-triangle energy densities, strain, curvature.
+pub fn write_vtu_state(path: &Path, ridge: &Ridge, m: &Minimized, summary: &serde_json::Value) -> Result<(), CliError> {
     let sheet = &ridge.model.sheet;
     let x = sheet.positions(&m.q);
     let f = ridge.model.triangle_fields(&m.q);
@@ -141,9 +149,7 @@ pub fn write_state(dir: &Path, ridge: &Ridge, m: &Minimized, summary: &serde_jso
         DataArray { name: "strain".into(), components: 3, values: f.strain.iter().flatten().copied().collect() },
         DataArray { name: "curvature".into(), components: 3, values: f.curvature.iter().flatten().copied().collect() },
     ]);
-    write_vtu(&dir.join("sheet.vtu"), &vtu).map_err(|e| CliError::Failed(e.to_string()))?;
-    let text = serde_json::to_string_pretty(summary).unwrap_or_default();
-    crate::io::write_atomic(&dir.join("summary.json"), text.as_bytes()).map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
+    write_vtu(path, &vtu).map_err(|e| CliError::Failed(e.to_string()))?;
     Ok(())
 }
 

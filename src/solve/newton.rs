@@ -21,11 +21,14 @@ pub struct NewtonSettings {
     pub switch_decrement: f64,
     /// Armijo constant.
     pub armijo: f64,
+    /// Largest diagonal shift of the exact Hessian, relative to its mean diagonal, before a
+    /// projected step is taken instead.
+    pub max_exact_shift: f64,
 }
 
 impl Default for NewtonSettings {
     fn default() -> Self {
-        NewtonSettings { switch_decrement: 1e-4, armijo: 1e-4 }
+        NewtonSettings { switch_decrement: 1e-3, armijo: 1e-4, max_exact_shift: 1e-3 }
     }
 }
 
@@ -43,27 +46,31 @@ fn diagonal_scale(model: &Model, values: &[f64]) -> f64 {
     s / p.n.max(1) as f64
 }
 
-/// Factorize H + σI with the smallest σ ∈ {0, σ₀, 10σ₀, …} that gives no negative pivot.
+/// Factorize H + σI with the smallest σ ∈ {0, σ₀, 10σ₀, …} (σ₀ = `start_shift`, or 1e-10·scale
+/// when that is 0) that gives no negative pivot, up to `max_shift`. None when even that fails.
 fn factorize_positive(
     ldlt: &mut SparseLdlt,
     model: &Model,
     values: &[f64],
     start_shift: f64,
+    max_shift: f64,
     scale: f64,
     par: faer::Par,
-) -> Result<(f64, Inertia), MinimizeError> {
+) -> Result<Option<(f64, Inertia)>, MinimizeError> {
     let a = model.pattern.matrix_ref(values);
-    let mut shift = start_shift;
-    for _ in 0..40 {
+    let mut shift = 0.0;
+    loop {
         match ldlt.factorize(a, shift, par) {
-            Ok(inertia) if inertia.negative == 0 => return Ok((shift, inertia)),
+            Ok(inertia) if inertia.negative == 0 => return Ok(Some((shift, inertia))),
             Ok(_) | Err(LdltError::Breakdown(_)) => {
-                shift = if shift == 0.0 { 1e-10 * scale } else { shift * 10.0 };
+                shift = if shift == 0.0 { start_shift.max(1e-10 * scale) } else { shift * 10.0 };
+                if shift > max_shift || !shift.is_finite() {
+                    return Ok(None);
+                }
             }
             Err(e) => return Err(MinimizeError::Linear(e.to_string())),
         }
     }
-    Err(MinimizeError::Linear("no diagonal shift made the Hessian positive definite".into()))
 }
 
 /// The most negative eigenvector of H, by inverse iteration on H + σI (σ makes it positive
@@ -101,11 +108,16 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
     // norm grows like λ⁻²: a state whose exact Newton decrement is at round-off level of E is as
     // converged as arithmetic allows and is certified too (the gradient norm is still reported).
     let mut at_roundoff = false;
+    // Wall time spent in assembly, factorisation and line search (reported with progress).
+    let mut clock = [0.0f64; 3];
     for iteration in 0..settings.max_iterations {
         let gn = norm(&g);
         if settings.progress {
             let (last, alpha) = history.last().map_or(("start", 0.0), |r: &IterationRecord| (if r.exact { "exact" } else { "projected" }, r.step));
-            eprintln!("  newton {iteration:4}  E = {:.12e}  |g| = {gn:.3e}  last step {last} α = {alpha:.2e}  shift {shift:.1e}", e.total);
+            eprintln!(
+                "  newton {iteration:4}  E = {:.12e}  |g| = {gn:.3e}  last step {last} α = {alpha:.2e}  shift {shift:.1e}  [assembly {:.2} s, factor {:.2} s, line search {:.2} s]",
+                e.total, clock[0], clock[1], clock[2]
+            );
         }
         if gn < settings.tolerance || at_roundoff {
             // Certificate: inertia of the exact Hessian.
@@ -132,7 +144,8 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
             }
             // A saddle: step off along the lowest mode, to whichever side is lower.
             let scale = diagonal_scale(model, &h);
-            factorize_positive(&mut ldlt, model, &h, 0.0, scale, par)?;
+            factorize_positive(&mut ldlt, model, &h, 0.0, f64::INFINITY, scale, par)?
+                .ok_or_else(|| MinimizeError::Linear("no diagonal shift made the Hessian positive definite".into()))?;
             let v = lowest_mode(&mut ldlt, n, par);
             let mut best: Option<(f64, Vec<f64>)> = None;
             let mut step = 1e-2 * (n as f64).sqrt().recip().max(1e-4);
@@ -172,26 +185,41 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
                 }
             }
         }
-        // Exact Newton where the exact Hessian is positive definite; otherwise (far from the
-        // basin) a projected-Newton step, which is always a descent direction.
+        // Exact Newton where the exact Hessian, shifted by at most a small fraction of its
+        // diagonal, is positive definite (this follows soft and negative curvature near a
+        // threshold); otherwise, far from the basin, a projected-Newton step, always a descent.
         let mut used_shift = 0.0;
         let mut factored = false;
         if exact {
+            let t = Instant::now();
             model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Exact);
-            let a = model.pattern.matrix_ref(&h);
-            factored = matches!(ldlt.factorize(a, 0.0, par), Ok(i) if i.negative == 0);
+            let scale = diagonal_scale(model, &h);
+            let t1 = Instant::now();
+            if let Some((s, _)) = factorize_positive(&mut ldlt, model, &h, 0.1 * shift, newton.max_exact_shift * scale, scale, par)? {
+                used_shift = s;
+                factored = true;
+            }
+            clock[0] += (t1 - t).as_secs_f64();
+            clock[1] += t1.elapsed().as_secs_f64();
         }
         if !factored {
+            let t = Instant::now();
             model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Projected);
             let scale = diagonal_scale(model, &h);
-            used_shift = factorize_positive(&mut ldlt, model, &h, 0.0, scale, par)?.0;
+            let t1 = Instant::now();
+            used_shift = factorize_positive(&mut ldlt, model, &h, 0.0, f64::INFINITY, scale, par)?
+                .ok_or_else(|| MinimizeError::Linear("no diagonal shift made the projected Hessian positive definite".into()))?
+                .0;
+            clock[0] += (t1 - t).as_secs_f64();
+            clock[1] += t1.elapsed().as_secs_f64();
         }
         shift = used_shift;
         let step_exact = exact && factored;
+        let t_search = Instant::now();
         let mut d: Vec<f64> = g.iter().map(|x| -x).collect();
         ldlt.solve_in_place(&mut d, par);
         let slope = dot(&g, &d);
-        if step_exact && -0.5 * slope < 1e-14 * e.total.abs() {
+        if step_exact && used_shift == 0.0 && -0.5 * slope < 1e-14 * e.total.abs() {
             at_roundoff = true;
             continue;
         }
@@ -222,6 +250,7 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
         let Some(et) = accepted else {
             return Err(MinimizeError::LineSearch { iteration, gradient_norm: gn, state: Box::new(partial(q, e, gn, iteration, start, history)) });
         };
+        clock[2] += t_search.elapsed().as_secs_f64();
         last_change = et.total - e.total;
         std::mem::swap(&mut q, &mut trial);
         std::mem::swap(&mut g, &mut g_trial);
@@ -250,4 +279,25 @@ fn partial(q: Vec<f64>, e: Energies, gn: f64, iterations: usize, start: Instant,
         seconds: start.elapsed().as_secs_f64(),
         history,
     }
+}
+
+/// Lowest eigenvalue of the exact Hessian at q: factorise H + σI positive definite, inverse
+/// iteration for the dominant eigenvector of (H + σI)⁻¹, then the Rayleigh quotient with H.
+pub fn lowest_eigenvalue(model: &Model, q: &[f64], par: faer::Par) -> Option<f64> {
+    let n = model.n_dofs();
+    let mut g = vec![0.0; n];
+    let mut h = vec![0.0; model.pattern.nnz()];
+    model.energy_gradient_hessian(q, &mut g, &mut h, HessianKind::Exact);
+    let mut ldlt = SparseLdlt::analyse(model.pattern.symbolic_ref()).ok()?;
+    let scale = diagonal_scale(model, &h);
+    factorize_positive(&mut ldlt, model, &h, 0.0, f64::INFINITY, scale, par).ok()??;
+    let v = lowest_mode(&mut ldlt, n, par);
+    let a = model.pattern.matrix_ref(&h);
+    let mut hv = vec![0.0; n];
+    for j in 0..n {
+        for k in a.col_ptr()[j]..a.col_ptr()[j + 1] {
+            hv[a.row_idx()[k]] += h[k] * v[j];
+        }
+    }
+    Some(dot(&v, &hv) / dot(&v, &v))
 }

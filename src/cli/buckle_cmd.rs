@@ -1,0 +1,206 @@
+//! `ridgesim buckle`: push on the vertices until the ridge buckles (MODEL.md §6–7).
+
+use super::{CliError, RidgeArgs, print_json};
+use crate::load::{LoadRun, LoadSettings, LoadStep};
+use crate::observe::ridge_profile;
+use crate::solve::SolveSettings;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct BuckleArgs {
+    #[command(flatten)]
+    pub ridge: RidgeArgs,
+    /// Output directory.
+    #[arg(long, default_value = "out/buckle")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+    #[arg(long)]
+    pub quiet: bool,
+    /// Initial ratio between successive loads C_P (> 1).
+    #[arg(long, default_value_t = 1.5, allow_hyphen_values = true)]
+    pub growth: f64,
+    /// Relative precision of the threshold load, > 0.
+    #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
+    pub threshold_tolerance: f64,
+    /// Amplitude (units of X) of a seeded random normal imperfection added at rest (0 = none).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub imperfection: f64,
+    /// Seed of the imperfection.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print every Newton iteration of every equilibrium on stderr.
+    #[arg(long)]
+    pub trace: bool,
+    /// Most load steps before giving up.
+    #[arg(long, default_value_t = 200)]
+    pub max_steps: usize,
+}
+
+/// Least-squares fit E = E₀ + ½Γ(Δ − Δ₀)² (as a quadratic c₀ + c₁Δ + c₂Δ²).
+pub fn quadratic_fit(delta: &[f64], energy: &[f64]) -> Option<(f64, f64, f64)> {
+    if delta.len() < 3 {
+        return None;
+    }
+    // Normal equations of the 3-parameter fit, in scaled Δ for conditioning.
+    let scale = delta.iter().fold(0.0f64, |m, d| m.max(d.abs())).max(1e-300);
+    let mut a = [[0.0; 3]; 3];
+    let mut b = [0.0; 3];
+    for (d, e) in delta.iter().zip(energy) {
+        let x = d / scale;
+        let row = [1.0, x, x * x];
+        for i in 0..3 {
+            b[i] += row[i] * e;
+            for j in 0..3 {
+                a[i][j] += row[i] * row[j];
+            }
+        }
+    }
+    let det = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d0 = det(a);
+    if d0.abs() < 1e-300 {
+        return None;
+    }
+    let mut c = [0.0; 3];
+    for k in 0..3 {
+        let mut m = a;
+        for i in 0..3 {
+            m[i][k] = b[i];
+        }
+        c[k] = det(m) / d0;
+    }
+    let (c0, c1, c2) = (c[0], c[1] / scale, c[2] / (scale * scale));
+    let gamma = 2.0 * c2;
+    let delta0 = -c1 / (2.0 * c2);
+    let e0 = c0 - c1 * c1 / (4.0 * c2);
+    Some((e0, gamma, delta0))
+}
+
+fn step_csv_row(s: &LoadStep) -> String {
+    format!(
+        "{:e},{:e},{},{},{},{},{},{},{}\n",
+        s.load,
+        s.delta,
+        s.energies.bending,
+        s.energies.stretching,
+        s.energies.potential,
+        s.lowest_eigenvalue.map_or(String::from(""), |v| format!("{v:e}")),
+        s.stable,
+        s.ridge_strain,
+        s.buckled
+    )
+}
+
+pub fn run(a: BuckleArgs) -> Result<(), CliError> {
+    let config = a.ridge.config()?;
+    if !(a.growth.is_finite() && a.growth > 1.0 && a.growth <= 100.0) {
+        return Err(CliError::Input(format!("invalid --growth: got {}, allowed 1 < growth ≤ 100", a.growth)));
+    }
+    crate::error::positive("threshold-tolerance", a.threshold_tolerance)?;
+    crate::error::in_range("imperfection", a.imperfection, 0.0, 0.1)?;
+    let mut ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+    let load = LoadSettings { growth: a.growth, threshold_tolerance: a.threshold_tolerance, imperfection: a.imperfection, seed: a.seed, max_steps: a.max_steps, ..Default::default() };
+    let mut start = ridge.rest_guess();
+    if a.imperfection > 0.0 {
+        let imp = crate::load::imperfection(&ridge, a.imperfection, a.seed);
+        for (s, d) in start.iter_mut().zip(imp) {
+            *s += d;
+        }
+    }
+    let show = !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let bar = if show { indicatif::ProgressBar::new_spinner() } else { indicatif::ProgressBar::hidden() };
+    let mut on_step = |s: &LoadStep| {
+        bar.set_message(format!("C_P = {:.3e}  Δ = {:.4e}  E = {:.5}  {}", s.load, s.delta, s.energies.bending + s.energies.stretching, if s.buckled { "buckled" } else { "" }));
+        bar.tick();
+    };
+    let t0 = std::time::Instant::now();
+    let path = {
+        let mut run = LoadRun { ridge: &mut ridge, solve: SolveSettings { progress: a.trace, ..Default::default() }, load, on_step: &mut on_step };
+        run.run(&start).map_err(|e| CliError::Failed(e.to_string()))?
+    };
+    bar.finish_and_clear();
+    let seconds = t0.elapsed().as_secs_f64();
+    // path.csv
+    let mut csv = String::from("load_cp,delta,energy_bending,energy_stretching,energy_potential,lowest_eigenvalue,stable,ridge_strain_mid,buckled\n");
+    csv += &step_csv_row(&path.rest);
+    for s in &path.steps {
+        csv += &step_csv_row(s);
+    }
+    crate::io::write_atomic(&a.out.join("path.csv"), csv.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+    let write_state = |name: &str, s: &LoadStep, ridge: &mut crate::config::Ridge, summary: &serde_json::Value| -> Result<crate::observe::RidgeProfile, CliError> {
+        ridge.model.load = Some(crate::energy::TipLoad { strength: s.load, centres: crate::load::tip_centres(ridge) });
+        let x = ridge.model.sheet.positions(&s.q);
+        let profile = ridge_profile(ridge, &s.q, &x);
+        let m = crate::solve::Minimized {
+            q: s.q.clone(),
+            energies: s.energies,
+            gradient_norm: f64::NAN,
+            iterations: s.iterations,
+            last_energy_change: f64::NAN,
+            stable: s.stable,
+            negative_eigenvalues: 0,
+            reason: crate::solve::StopReason::Converged,
+            seconds: 0.0,
+            history: vec![],
+        };
+        super::relax_cmd::write_vtu_state(&a.out.join(format!("{name}.vtu")), ridge, &m, summary)?;
+        crate::io::write_atomic(&a.out.join(format!("profile_{name}.csv")), profile.ridge_csv().as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+        crate::io::write_atomic(&a.out.join(format!("bisector_{name}.csv")), profile.bisector_csv().as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+        Ok(profile)
+    };
+    let meta = serde_json::json!({"ridgesim_version": super::VERSION, "config": config, "load": load});
+    let rest_profile = write_state("rest", &path.rest, &mut ridge, &meta)?;
+    let e_rest = path.rest.energies.bending + path.rest.energies.stretching;
+    let mut summary = serde_json::json!({
+        "ridgesim_version": super::VERSION,
+        "config": config,
+        "load_settings": load,
+        "nodes": ridge.model.sheet.n_nodes(),
+        "rest": { "energy": e_rest, "energies": path.rest.energies, "ridge_width": rest_profile.ridge_width(), "max_ratio": rest_profile.max_ratio() },
+        "steps": path.steps.len(),
+        "seconds": seconds,
+        "buckled": path.buckled.is_some(),
+    });
+    let (Some(ti), Some(bi)) = (path.threshold, path.buckled) else {
+        let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
+        crate::io::write_atomic(&a.out.join("summary.json"), text.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+        return Err(CliError::Failed(format!("the ridge did not buckle within {} load steps (last C_P = {:e}); the path was written to {}/path.csv", path.steps.len(), path.steps.last().map_or(0.0, |s| s.load), a.out.display())));
+    };
+    let th = &path.steps[ti];
+    let bk = &path.steps[bi];
+    let th_profile = write_state("threshold", th, &mut ridge, &meta)?;
+    let bk_profile = write_state("buckled", bk, &mut ridge, &meta)?;
+    let e_c = th.energies.bending + th.energies.stretching;
+    let pre: Vec<&LoadStep> = path.steps[..=ti].iter().filter(|s| !s.buckled).collect();
+    let fit = quadratic_fit(&pre.iter().map(|s| s.delta).collect::<Vec<_>>(), &pre.iter().map(|s| s.energies.bending + s.energies.stretching).collect::<Vec<_>>());
+    summary["threshold"] = serde_json::json!({
+        "load": th.load, "delta": th.delta, "energy": e_c, "energies": th.energies, "max_ratio": th_profile.max_ratio(),
+        "ridge_strain_mid": th.ridge_strain, "lowest_eigenvalue": th.lowest_eigenvalue, "load_precision": bk.load / th.load - 1.0,
+    });
+    summary["buckled_state"] = serde_json::json!({"load": bk.load, "delta": bk.delta, "energy": bk.energies.bending + bk.energies.stretching, "energies": bk.energies, "ridge_strain_mid": bk.ridge_strain});
+    summary["energy_ratio"] = serde_json::json!(e_c / e_rest);
+    summary["buckle_position"] = serde_json::json!(bk_profile.buckle_position());
+    summary["threshold"]["max_ratio"] = serde_json::json!(th_profile.max_ratio());
+    if let Some((e0, gamma, delta0)) = fit {
+        summary["gamma"] = serde_json::json!(gamma);
+        summary["delta0"] = serde_json::json!(delta0);
+        summary["fit_e0"] = serde_json::json!(e0);
+    }
+    let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
+    crate::io::write_atomic(&a.out.join("summary.json"), text.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+    if a.json {
+        print_json(&summary);
+    } else {
+        println!("ridgesim {} buckle: λ = {:e}, dihedral {}°, {} flanks, resolution {} ({} nodes), {} load steps, {:.1} s", super::VERSION, config.lambda, config.dihedral_deg, config.flanks.name(), config.resolution, ridge.model.sheet.n_nodes(), path.steps.len(), seconds);
+        println!("  rest:      E₀ = {e_rest:.6}");
+        println!("  threshold: C_P = {:.4e}  Δ_c = {:.5e}  E_c = {e_c:.6}  E_c/E₀ = {:.4}  max |ε|/(hC) = {:.3} (cylinder 0.61)", th.load, th.delta, e_c / e_rest, th_profile.max_ratio());
+        println!("  buckled:   E = {:.6}  ridge strain {:.3e} (threshold {:.3e})  new ridge at {:.3} of the length from a vertex", bk.energies.bending + bk.energies.stretching, bk.ridge_strain, th.ridge_strain, bk_profile.buckle_position());
+        if let Some((_, gamma, delta0)) = fit {
+            println!("  fit E = E₀ + ½Γ(Δ−Δ₀)²: Γ = {gamma:.4e}, Δ₀ = {delta0:.4e}");
+        }
+        println!("  wrote {}/summary.json, path.csv, profile_*.csv, bisector_*.csv, rest/threshold/buckled .vtu", a.out.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,44 @@
+//! Loading and buckling (issue 4) on a coarse mesh: the threshold, the energy jump and the new
+//! ridge, against MODEL.md §9 with the issue's tolerances.
+
+use std::process::Command;
+
+#[test]
+fn the_ridge_buckles_like_the_paper_says() {
+    let out = std::env::temp_dir().join(format!("ridgesim-buckle-{}", std::process::id()));
+    let r = Command::new(env!("CARGO_BIN_EXE_ridgesim"))
+        .args(["buckle", "--lambda", "1.25e-3", "--resolution", "1", "--json", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let get = |path: &[&str]| path.iter().fold(&j, |v, k| &v[*k]).as_f64().unwrap_or_else(|| panic!("missing {path:?}"));
+    // E_c/E₀ in [1.1, 1.35] (paper ≈ 1.2).
+    let ratio = get(&["energy_ratio"]);
+    assert!((1.1..=1.35).contains(&ratio), "E_c/E_0 = {ratio}");
+    // The first buckled state is lower in energy and its ridge-line strain has collapsed.
+    assert!(get(&["buckled_state", "energy"]) < get(&["threshold", "energy"]));
+    assert!(get(&["buckled_state", "ridge_strain_mid"]).abs() < 0.3 * get(&["threshold", "ridge_strain_mid"]).abs());
+    // The new ridge between 0.3 and 0.5 of the ridge length from a vertex (paper ≈ 2/5).
+    let pos = get(&["buckle_position"]);
+    assert!((0.3..=0.5).contains(&pos), "buckle position {pos}");
+    // The threshold is refined to the requested precision and is a certified stable state whose
+    // lowest eigenvalue has fallen towards zero.
+    assert!(get(&["threshold", "load_precision"]) <= 1.001e-3);
+    let path = std::fs::read_to_string(out.join("path.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = path.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let rest_eig: f64 = rows[0][5].parse().unwrap();
+    let th_eig = get(&["threshold", "lowest_eigenvalue"]);
+    assert!(th_eig > 0.0 && th_eig < 0.2 * rest_eig, "lowest eigenvalue {th_eig} vs {rest_eig} at rest");
+    assert!(rows.iter().filter(|r| r[8] == "false").all(|r| r[6] == "true"), "pre-buckled states are certified");
+    // Δ_c positive and of the paper's order (Δ ~ λ^{2/3}); the quadratic fit exists.
+    let dc = get(&["threshold", "delta"]);
+    assert!(dc > 0.0 && dc < 0.05);
+    assert!(get(&["gamma"]) > 0.0);
+    // The cylinder criterion: the peak ratio within a factor of two of 0.61 (paper: ~20% above).
+    let mr = get(&["threshold", "max_ratio"]);
+    assert!(mr > 0.5 && mr < 1.2, "max ratio {mr}");
+    for f in ["rest.vtu", "threshold.vtu", "buckled.vtu", "profile_rest.csv", "profile_threshold.csv", "bisector_threshold.csv", "summary.json"] {
+        assert!(out.join(f).exists(), "missing {f}");
+    }
+}
