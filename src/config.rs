@@ -20,7 +20,14 @@ pub struct RidgeConfig {
 impl Default for RidgeConfig {
     /// The cube-edge ridge at λ = 1e-3 (paper's default geometry).
     fn default() -> Self {
-        RidgeConfig { lambda: 1e-3, dihedral_deg: 90.0, flanks: Flanks::Short, resolution: crate::DEFAULT_RESOLUTION, nu: 1.0 / 3.0, nu_b: 0.0 }
+        RidgeConfig {
+            lambda: 1e-3,
+            dihedral_deg: 90.0,
+            flanks: Flanks::Short,
+            resolution: crate::DEFAULT_RESOLUTION,
+            nu: 1.0 / 3.0,
+            nu_b: 0.0,
+        }
     }
 }
 

@@ -53,11 +53,7 @@ impl Plane {
     /// Mirror image of a point: r − 2((r − p)·m) m. Affine in r, linear part I − 2 m mᵀ.
     pub fn reflect(&self, r: Vec3) -> Vec3 {
         let d = dot(sub(r, self.point), self.normal);
-        [
-            r[0] - 2.0 * d * self.normal[0],
-            r[1] - 2.0 * d * self.normal[1],
-            r[2] - 2.0 * d * self.normal[2],
-        ]
+        [r[0] - 2.0 * d * self.normal[0], r[1] - 2.0 * d * self.normal[1], r[2] - 2.0 * d * self.normal[2]]
     }
     /// The 3×3 linear part of [`Plane::reflect`], row-major.
     pub fn reflection_matrix(&self) -> [[f64; 3]; 3] {
@@ -111,10 +107,7 @@ impl RidgeGeometry {
     pub fn new(dihedral_deg: f64, flanks: Flanks) -> Result<Self, InputError> {
         let (lo, hi) = DIHEDRAL_RANGE_DEG;
         if !dihedral_deg.is_finite() || dihedral_deg < lo || dihedral_deg > hi {
-            return Err(InputError::new(
-                "dihedral",
-                format!("got {dihedral_deg}, allowed {lo} ≤ dihedral ≤ {hi} degrees"),
-            ));
+            return Err(InputError::new("dihedral", format!("got {dihedral_deg}, allowed {lo} ≤ dihedral ≤ {hi} degrees")));
         }
         Ok(RidgeGeometry { dihedral_deg, flanks })
     }
@@ -205,10 +198,7 @@ mod tests {
                     let p = g.mirror_plane(e);
                     let a = g.sharp_fold(RidgeGeometry::vertex_material(e.vertex_side));
                     let c = g.sharp_fold(g.corner_material(e.flank_side));
-                    let mid = g.sharp_fold([
-                        0.25 * e.vertex_side as f64,
-                        0.5 * g.corner_material(e.flank_side)[1],
-                    ]);
+                    let mid = g.sharp_fold([0.25 * e.vertex_side as f64, 0.5 * g.corner_material(e.flank_side)[1]]);
                     for x in [a, c, mid] {
                         assert!(p.signed_distance(x).abs() < 1e-14);
                     }

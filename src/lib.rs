@@ -11,8 +11,8 @@ pub mod load;
 pub mod mesh;
 pub mod observe;
 pub mod sheet;
-pub mod vec3;
 pub mod solve;
+pub mod vec3;
 
 /// The default mesh resolution knob (MODEL.md §3; see the README for node counts).
 pub const DEFAULT_RESOLUTION: u32 = 4;

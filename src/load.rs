@@ -5,7 +5,7 @@
 use crate::config::Ridge;
 use crate::energy::{Energies, TipLoad};
 use crate::observe::{RidgeProfile, ridge_profile};
-use crate::solve::{Minimized, MinimizeError, SolveSettings, newton};
+use crate::solve::{MinimizeError, Minimized, SolveSettings, newton};
 
 /// Load-path settings.
 #[derive(Clone, Copy, Debug, serde::Serialize)]

@@ -69,11 +69,7 @@ impl Grading {
     fn position_at(&self, phi: f64) -> f64 {
         let wc = (self.s_max - self.s_min) / self.beta;
         let phic = self.cells_to(wc);
-        if phi <= phic {
-            self.s_min * ((self.beta * phi).exp() - 1.0) / self.beta
-        } else {
-            wc + (phi - phic) * self.s_max
-        }
+        if phi <= phic { self.s_min * ((self.beta * phi).exp() - 1.0) / self.beta } else { wc + (phi - phic) * self.s_max }
     }
 
     /// Points 0 = w₀ < … < w_M = ½, M = ⌈Φ(½)⌉, placed at equal steps of Φ.
@@ -126,10 +122,7 @@ impl MeshSpec {
         }
         crate::error::in_range("nu", self.nu, -0.99, 0.499)?;
         if self.resolution < 1 || self.resolution > 64 {
-            return Err(InputError::new(
-                "resolution",
-                format!("got {}, allowed 1 ≤ resolution ≤ 64", self.resolution),
-            ));
+            return Err(InputError::new("resolution", format!("got {}, allowed 1 ≤ resolution ≤ 64", self.resolution)));
         }
         Ok(())
     }
@@ -186,9 +179,8 @@ fn row_map_parameter(slope: f64) -> f64 {
 pub fn ridge_mesh_mapped(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) -> f64) -> RidgeMesh {
     let m = (w.len() - 1) as i64;
     let f = 2.0 * flanks.corner_v();
-    let params: Vec<f64> = (0..=m as usize)
-        .map(|k| if k == 0 { 0.0 } else { row_map_parameter((2.0 * first_across(w[k]) / w[1] - 1.0).max(1.0)) })
-        .collect();
+    let params: Vec<f64> =
+        (0..=m as usize).map(|k| if k == 0 { 0.0 } else { row_map_parameter((2.0 * first_across(w[k]) / w[1] - 1.0).max(1.0)) }).collect();
     let coord_u = |iu: i64| iu.signum() as f64 * (0.5 - w[(m - iu.abs()) as usize]);
     let coord_v_at = |iu: i64, iv: i64| {
         let k = (m - iu.abs()) as usize;
@@ -210,8 +202,20 @@ pub fn ridge_mesh_mapped(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) -
             material.push([coord_u(iu), coord_v_at(iu, iv)]);
             let mut edges = Vec::new();
             if iu.abs() + iv.abs() == m {
-                let su: &[i8] = if iu == 0 { &[-1, 1] } else if iu < 0 { &[-1] } else { &[1] };
-                let sv: &[i8] = if iv == 0 { &[-1, 1] } else if iv < 0 { &[-1] } else { &[1] };
+                let su: &[i8] = if iu == 0 {
+                    &[-1, 1]
+                } else if iu < 0 {
+                    &[-1]
+                } else {
+                    &[1]
+                };
+                let sv: &[i8] = if iv == 0 {
+                    &[-1, 1]
+                } else if iv < 0 {
+                    &[-1]
+                } else {
+                    &[1]
+                };
                 for &a in su {
                     for &b in sv {
                         edges.push(SheetEdge { vertex_side: a, flank_side: b });
@@ -272,10 +276,18 @@ pub struct MeshQuality {
 #[derive(Debug, Clone, PartialEq)]
 pub enum MeshError {
     /// A triangle with non-positive area (inverted or degenerate), by index.
-    Degenerate { triangle: usize, area: f64 },
-    BadIndex { triangle: usize },
+    Degenerate {
+        triangle: usize,
+        area: f64,
+    },
+    BadIndex {
+        triangle: usize,
+    },
     /// An edge shared by more than two triangles.
-    NonManifold { a: usize, b: usize },
+    NonManifold {
+        a: usize,
+        b: usize,
+    },
 }
 
 impl std::fmt::Display for MeshError {
@@ -328,11 +340,8 @@ impl Mesh {
         let mut min_spacing = f64::INFINITY;
         let mut max_spacing = 0.0f64;
         let mut min_area = f64::INFINITY;
-        let areas: Vec<f64> = self
-            .triangles
-            .iter()
-            .map(|t| signed_area(self.material[t[0]], self.material[t[1]], self.material[t[2]]))
-            .collect();
+        let areas: Vec<f64> =
+            self.triangles.iter().map(|t| signed_area(self.material[t[0]], self.material[t[1]], self.material[t[2]])).collect();
         for (t, tri) in self.triangles.iter().enumerate() {
             min_area = min_area.min(areas[t]);
             for k in 0..3 {
@@ -377,13 +386,7 @@ impl Mesh {
 /// The dihedral angle does not change the material mesh, only its embedding; kept here so the
 /// summary of `ridgesim mesh` can report both.
 pub fn describe(spec: &MeshSpec, geometry: &RidgeGeometry) -> String {
-    format!(
-        "λ = {:e}, dihedral {}°, {} flanks, resolution {}",
-        spec.lambda,
-        geometry.dihedral_deg,
-        spec.flanks.name(),
-        spec.resolution
-    )
+    format!("λ = {:e}, dihedral {}°, {} flanks, resolution {}", spec.lambda, geometry.dihedral_deg, spec.flanks.name(), spec.resolution)
 }
 
 #[cfg(test)]

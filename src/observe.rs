@@ -73,7 +73,8 @@ fn line_averages(ridge: &Ridge, line: &[usize], strain: &[[f64; 3]], curvature: 
     line.windows(2)
         .map(|w| {
             let empty = Vec::new();
-            let tris: Vec<usize> = node_tris.get(&w[0]).unwrap_or(&empty).iter().copied().filter(|t| mesh.triangles[*t].contains(&w[1])).collect();
+            let tris: Vec<usize> =
+                node_tris.get(&w[0]).unwrap_or(&empty).iter().copied().filter(|t| mesh.triangles[*t].contains(&w[1])).collect();
             let mut e = [0.0; 3];
             let mut c = [0.0; 3];
             for &t in &tris {
@@ -161,7 +162,8 @@ impl RidgeProfile {
     pub fn ridge_csv(&self) -> String {
         let mut out = String::from("s,strain_ss,curvature_perp,curvature_ss,ratio_over_h\n");
         for i in 0..self.s.len() {
-            out += &format!("{},{},{},{},{}\n", self.s[i], self.strain[i], self.curvature[i], self.longitudinal_curvature[i], self.ratio[i]);
+            out +=
+                &format!("{},{},{},{},{}\n", self.s[i], self.strain[i], self.curvature[i], self.longitudinal_curvature[i], self.ratio[i]);
         }
         out
     }

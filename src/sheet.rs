@@ -83,9 +83,15 @@ pub struct Sheet {
 pub enum SheetError {
     Mesh(MeshError),
     /// The six-point fit is singular or badly conditioned (points on a conic).
-    BendingFit { triangle: usize, condition: f64 },
+    BendingFit {
+        triangle: usize,
+        condition: f64,
+    },
     /// A node is confined to planes whose intersection leaves no motion or is inconsistent.
-    Constraint { node: usize, message: String },
+    Constraint {
+        node: usize,
+        message: String,
+    },
 }
 
 impl std::fmt::Display for SheetError {
@@ -318,8 +324,7 @@ impl Sheet {
                     }
                 }
             }
-            let (fit, condition) = bending_fit(x, opp_material)
-                .ok_or(SheetError::BendingFit { triangle: t, condition: f64::INFINITY })?;
+            let (fit, condition) = bending_fit(x, opp_material).ok_or(SheetError::BendingFit { triangle: t, condition: f64::INFINITY })?;
             if condition > MAX_FIT_CONDITION {
                 return Err(SheetError::BendingFit { triangle: t, condition });
             }
@@ -348,9 +353,7 @@ impl Sheet {
         let planes: Vec<Plane> = crate::geometry::SheetEdge::ALL.iter().map(|&e| geometry.mirror_plane(e)).collect();
         let start = rm.mesh.material.iter().map(|&p| geometry.sharp_fold(p)).collect();
         let node_edges = &rm.node_edges;
-        let edge_plane = |a: usize, b: usize| {
-            node_edges[a].iter().find(|e| node_edges[b].contains(e)).map(|e| e.index())
-        };
+        let edge_plane = |a: usize, b: usize| node_edges[a].iter().find(|e| node_edges[b].contains(e)).map(|e| e.index());
         Sheet::new(rm.mesh.clone(), start, planes, &edge_plane)
     }
 

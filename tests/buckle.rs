@@ -38,7 +38,9 @@ fn the_ridge_buckles_like_the_paper_says() {
     // The cylinder criterion: the peak ratio within a factor of two of 0.61 (paper: ~20% above).
     let mr = get(&["threshold", "max_ratio"]);
     assert!(mr > 0.5 && mr < 1.2, "max ratio {mr}");
-    for f in ["rest.vtu", "threshold.vtu", "buckled.vtu", "profile_rest.csv", "profile_threshold.csv", "bisector_threshold.csv", "summary.json"] {
+    for f in
+        ["rest.vtu", "threshold.vtu", "buckled.vtu", "profile_rest.csv", "profile_threshold.csv", "bisector_threshold.csv", "summary.json"]
+    {
         assert!(out.join(f).exists(), "missing {f}");
     }
 }

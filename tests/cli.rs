@@ -69,7 +69,19 @@ fn relax_writes_a_certified_summary_and_the_sheet() {
     let r = ridgesim(&["relax", "--lambda", "1e-2", "--resolution", "1", "--out", out.to_str().unwrap(), "--json"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
-    for key in ["lambda", "dihedral_deg", "flanks", "nodes", "triangles", "vertex_distance", "gradient_norm", "stable", "iterations", "seconds", "ridgesim_version"] {
+    for key in [
+        "lambda",
+        "dihedral_deg",
+        "flanks",
+        "nodes",
+        "triangles",
+        "vertex_distance",
+        "gradient_norm",
+        "stable",
+        "iterations",
+        "seconds",
+        "ridgesim_version",
+    ] {
         assert!(!j[key].is_null(), "missing {key}");
     }
     for key in ["bending", "stretching", "potential", "total"] {
@@ -89,7 +101,8 @@ fn relax_writes_a_certified_summary_and_the_sheet() {
 #[test]
 fn relax_that_cannot_converge_says_so_and_still_writes_its_state() {
     let out = tmp("noconv");
-    let r = ridgesim(&["relax", "--lambda", "1e-2", "--resolution", "1", "--max-iterations", "2", "--out", out.to_str().unwrap(), "--quiet"]);
+    let r =
+        ridgesim(&["relax", "--lambda", "1e-2", "--resolution", "1", "--max-iterations", "2", "--out", out.to_str().unwrap(), "--quiet"]);
     assert_eq!(r.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&r.stderr).contains("not a result"));
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();

@@ -109,10 +109,7 @@ fn grid_pattern(nx: usize, ny: usize, nine_point: bool, extra: usize, rng: &mut 
         let b = rng.below(n);
         add(a, b);
     }
-    Pattern {
-        n,
-        edges: set.into_iter().collect(),
-    }
+    Pattern { n, edges: set.into_iter().collect() }
 }
 
 /// Full (dense) pattern of size n.
@@ -159,12 +156,7 @@ impl Csc {
         for j in 0..p.n {
             col_ptr[j + 1] += col_ptr[j];
         }
-        Csc {
-            n: p.n,
-            col_ptr,
-            row_idx,
-            val,
-        }
+        Csc { n: p.n, col_ptr, row_idx, val }
     }
 
     fn sym(&self) -> SymbolicSparseColMatRef<'_, usize> {
@@ -226,42 +218,18 @@ fn sorted_eigenvalues(a: &Csc) -> Vec<f64> {
 fn gap_shifts(ev: &[f64]) -> Vec<(f64, Inertia)> {
     let n = ev.len();
     let mut out = vec![
-        (
-            -ev[0] + 0.5,
-            Inertia {
-                negative: 0,
-                zero: 0,
-                positive: n,
-            },
-        ),
-        (
-            -ev[n - 1] - 0.5,
-            Inertia {
-                negative: n,
-                zero: 0,
-                positive: 0,
-            },
-        ),
+        (-ev[0] + 0.5, Inertia { negative: 0, zero: 0, positive: n }),
+        (-ev[n - 1] - 0.5, Inertia { negative: n, zero: 0, positive: 0 }),
     ];
     if n >= 2 {
-        let mut ks: Vec<usize> = [0, n / 4, n / 2, (3 * n) / 4, n - 2]
-            .into_iter()
-            .map(|k| k.min(n - 2))
-            .collect();
+        let mut ks: Vec<usize> = [0, n / 4, n / 2, (3 * n) / 4, n - 2].into_iter().map(|k| k.min(n - 2)).collect();
         ks.sort_unstable();
         ks.dedup();
         for k in ks {
             // A + σI has eigenvalues λ_i + σ; σ = -(λ_k + λ_{k+1})/2 puts 0 in the gap,
             // so exactly k+1 eigenvalues are negative.
             let sigma = -0.5 * (ev[k] + ev[k + 1]);
-            out.push((
-                sigma,
-                Inertia {
-                    negative: k + 1,
-                    zero: 0,
-                    positive: n - k - 1,
-                },
-            ));
+            out.push((sigma, Inertia { negative: k + 1, zero: 0, positive: n - k - 1 }));
         }
     }
     out
@@ -269,12 +237,7 @@ fn gap_shifts(ev: &[f64]) -> Vec<(f64, Inertia)> {
 
 fn rel_residual(a: &Csc, shift: f64, x: &[f64], b: &[f64]) -> f64 {
     let ax = a.matvec(x, shift);
-    let num: f64 = ax
-        .iter()
-        .zip(b)
-        .map(|(p, q)| (p - q).powi(2))
-        .sum::<f64>()
-        .sqrt();
+    let num: f64 = ax.iter().zip(b).map(|(p, q)| (p - q).powi(2)).sum::<f64>().sqrt();
     let den: f64 = b.iter().map(|q| q * q).sum::<f64>().sqrt();
     num / den
 }
@@ -284,9 +247,7 @@ fn random_rhs(n: usize, rng: &mut Rng) -> Vec<f64> {
 }
 
 fn min_abs_shifted_eig(ev: &[f64], shift: f64) -> f64 {
-    ev.iter()
-        .map(|l| (l + shift).abs())
-        .fold(f64::INFINITY, f64::min)
+    ev.iter().map(|l| (l + shift).abs()).fold(f64::INFINITY, f64::min)
 }
 
 fn max_abs_shifted_eig(ev: &[f64], shift: f64) -> f64 {
@@ -308,39 +269,24 @@ fn analyse(a: &Csc, v: Variant) -> SparseLdlt {
         Variant::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
         Variant::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
     };
-    let params = CholeskySymbolicParams {
-        supernodal_flop_ratio_threshold: threshold,
-        ..Default::default()
-    };
+    let params = CholeskySymbolicParams { supernodal_flop_ratio_threshold: threshold, ..Default::default() };
     let ldlt = SparseLdlt::analyse_with_params(a.sym(), params).expect("analyse");
     match v {
         Variant::Simplicial => assert!(!ldlt.is_supernodal()),
         // faer compares flops/nnz(L) > threshold, so a 1×1 (zero-flop) problem stays simplicial.
         Variant::Supernodal => assert!(ldlt.is_supernodal() || a.n <= 1, "n = {}", a.n),
-        Variant::Auto => eprintln!(
-            "auto variant for n={}: supernodal={}",
-            a.n,
-            ldlt.is_supernodal()
-        ),
+        Variant::Auto => eprintln!("auto variant for n={}: supernodal={}", a.n, ldlt.is_supernodal()),
     }
     assert_eq!(ldlt.n(), a.n);
     ldlt
 }
 
 /// Check inertia (exact) and residual (when well conditioned) for all gap shifts.
-fn check_against_dense(
-    ldlt: &mut SparseLdlt,
-    a: &Csc,
-    rng: &mut Rng,
-    par: Par,
-    what: &str,
-) -> (f64, f64, f64) {
+fn check_against_dense(ldlt: &mut SparseLdlt, a: &Csc, rng: &mut Rng, par: Par, what: &str) -> (f64, f64, f64) {
     let ev = sorted_eigenvalues(a);
     let mut worst_res = (0.0f64, 0.0f64, 0.0f64);
     for (shift, expected) in gap_shifts(&ev) {
-        let inertia = ldlt
-            .factorize(a.mat(), shift, par)
-            .unwrap_or_else(|e| panic!("{what}: factorize(shift={shift}) failed: {e}"));
+        let inertia = ldlt.factorize(a.mat(), shift, par).unwrap_or_else(|e| panic!("{what}: factorize(shift={shift}) failed: {e}"));
         assert_eq!(inertia, expected, "{what}: inertia for shift {shift}");
         let cond = max_abs_shifted_eig(&ev, shift) / min_abs_shifted_eig(&ev, shift);
         let b = random_rhs(a.n, rng);
@@ -349,15 +295,8 @@ fn check_against_dense(
         let res = rel_residual(a, shift, &x, &b);
         // For SPD / moderately conditioned systems require 1e-10; the LDLᵀ without pivoting of
         // an ill-conditioned indefinite matrix is only checked loosely.
-        let tol = if expected.negative == 0 || cond < 1e4 {
-            1e-10
-        } else {
-            1e-6
-        };
-        assert!(
-            res < tol,
-            "{what}: residual {res:e} (cond {cond:e}, shift {shift}, {expected:?})"
-        );
+        let tol = if expected.negative == 0 || cond < 1e4 { 1e-10 } else { 1e-6 };
+        assert!(res < tol, "{what}: residual {res:e} (cond {cond:e}, shift {shift}, {expected:?})");
         if expected.negative == 0 || cond < 1e4 {
             worst_res.0 = worst_res.0.max(res);
         }
@@ -382,26 +321,12 @@ fn dense_comparison(nx: usize, ny: usize, nine: bool, extra: usize, seed: u64) {
 
         // SPD, no shift: all positive.
         let inertia = ldlt.factorize(spd.mat(), 0.0, Par::Seq).unwrap();
-        assert_eq!(
-            inertia,
-            Inertia {
-                negative: 0,
-                zero: 0,
-                positive: p.n
-            },
-            "{what}"
-        );
+        assert_eq!(inertia, Inertia { negative: 0, zero: 0, positive: p.n }, "{what}");
         assert!(inertia.is_positive_definite());
 
         // Same analysis reused across value sets and shifts.
         let r1 = check_against_dense(&mut ldlt, &spd, &mut rng, Par::Seq, &format!("{what} spd"));
-        let r2 = check_against_dense(
-            &mut ldlt,
-            &indef,
-            &mut rng,
-            Par::Seq,
-            &format!("{what} indef"),
-        );
+        let r2 = check_against_dense(&mut ldlt, &indef, &mut rng, Par::Seq, &format!("{what} indef"));
         eprintln!(
             "{what}: worst residual (cond<1e4 / all / max cond) spd {:.1e} {:.1e} {:.1e}, \
              indef {:.1e} {:.1e} {:.1e}",
@@ -438,13 +363,7 @@ fn dense_pattern_multi_column_supernodes() {
             let mut rng = Rng(100 + n as u64);
             let a = random_values(&p, &mut rng);
             let mut ldlt = analyse(&a, v);
-            check_against_dense(
-                &mut ldlt,
-                &a,
-                &mut rng,
-                Par::Seq,
-                &format!("dense n={n} {v:?}"),
-            );
+            check_against_dense(&mut ldlt, &a, &mut rng, Par::Seq, &format!("dense n={n} {v:?}"));
         }
     }
 }
@@ -460,11 +379,7 @@ fn reuse_many_refactorizations() {
         let first = spd_values(&p, &mut rng);
         let mut ldlt = analyse(&first, v);
         for it in 0..12 {
-            let a = if it % 2 == 0 {
-                spd_values(&p, &mut rng)
-            } else {
-                random_values(&p, &mut rng)
-            };
+            let a = if it % 2 == 0 { spd_values(&p, &mut rng) } else { random_values(&p, &mut rng) };
             let ev = sorted_eigenvalues(&a);
             // A handful of shifts per value set, including the Newton-like "increase shift
             // until positive definite" sequence.
@@ -474,10 +389,7 @@ fn reuse_many_refactorizations() {
                 let margin = min_abs_shifted_eig(&ev, shift);
                 let inertia = ldlt.factorize(a.mat(), shift, Par::Seq).unwrap();
                 if margin > 1e-8 {
-                    assert_eq!(
-                        inertia.negative, expected_neg,
-                        "{v:?} it={it} shift={shift}"
-                    );
+                    assert_eq!(inertia.negative, expected_neg, "{v:?} it={it} shift={shift}");
                     assert_eq!(inertia.positive, p.n - expected_neg);
                 }
                 let cond = max_abs_shifted_eig(&ev, shift) / margin;
@@ -522,10 +434,7 @@ fn laplacian_eigenvalues(nx: usize, ny: usize) -> Vec<f64> {
     let mut ev = Vec::with_capacity(nx * ny);
     for i in 1..=nx {
         for j in 1..=ny {
-            ev.push(
-                4.0 - 2.0 * (pi * i as f64 / (nx + 1) as f64).cos()
-                    - 2.0 * (pi * j as f64 / (ny + 1) as f64).cos(),
-            );
+            ev.push(4.0 - 2.0 * (pi * i as f64 / (nx + 1) as f64).cos() - 2.0 * (pi * j as f64 / (ny + 1) as f64).cos());
         }
     }
     ev.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -560,15 +469,7 @@ fn large_laplacian_known_inertia_n3000() {
                 }
                 let shift = -0.5 * (lo + hi);
                 let inertia = ldlt.factorize(lap.mat(), shift, par).unwrap();
-                assert_eq!(
-                    inertia,
-                    Inertia {
-                        negative: k + 1,
-                        zero: 0,
-                        positive: n - k - 1
-                    },
-                    "{v:?} {par:?} k={k}"
-                );
+                assert_eq!(inertia, Inertia { negative: k + 1, zero: 0, positive: n - k - 1 }, "{v:?} {par:?} k={k}");
                 let b = random_rhs(n, &mut rng);
                 let mut x = b.clone();
                 ldlt.solve_in_place(&mut x, par);
@@ -649,11 +550,7 @@ fn refactorize_and_solve_do_not_allocate() {
         let probe = std::hint::black_box(vec![1u8; 16]);
         assert!(allocs_on_this_thread() > after);
         drop(probe);
-        assert_eq!(
-            after - before,
-            0,
-            "{v:?}: heap allocations during refactorize/solve"
-        );
+        assert_eq!(after - before, 0, "{v:?}: heap allocations during refactorize/solve");
     }
 }
 
@@ -700,39 +597,16 @@ fn zero_and_nonfinite_pivots_are_breakdown() {
             other => panic!("{v:?}: expected Breakdown, got {other:?}"),
         }
         // A shift fixes it: eigenvalues of A are ±1.
-        assert_eq!(
-            ldlt.factorize(a.mat(), 2.0, Par::Seq).unwrap(),
-            Inertia {
-                negative: 0,
-                zero: 0,
-                positive: 2
-            }
-        );
-        assert_eq!(
-            ldlt.factorize(a.mat(), 0.5, Par::Seq).unwrap(),
-            Inertia {
-                negative: 1,
-                zero: 0,
-                positive: 1
-            }
-        );
+        assert_eq!(ldlt.factorize(a.mat(), 2.0, Par::Seq).unwrap(), Inertia { negative: 0, zero: 0, positive: 2 });
+        assert_eq!(ldlt.factorize(a.mat(), 0.5, Par::Seq).unwrap(), Inertia { negative: 1, zero: 0, positive: 1 });
         // Singular SPD-semidefinite: diag(1, 0) with the shift -1 on [[2,0],[0,1]].
         let b = Csc::build(&p, &[2.0, 1.0], &[0.0]);
-        assert!(matches!(
-            ldlt.factorize(b.mat(), -1.0, Par::Seq),
-            Err(LdltError::Breakdown(_))
-        ));
+        assert!(matches!(ldlt.factorize(b.mat(), -1.0, Par::Seq), Err(LdltError::Breakdown(_))));
         // Non-finite values or shift.
         let mut nan = a.clone();
         nan.val[0] = f64::NAN;
-        assert!(matches!(
-            ldlt.factorize(nan.mat(), 2.0, Par::Seq),
-            Err(LdltError::Breakdown(_))
-        ));
-        assert!(matches!(
-            ldlt.factorize(a.mat(), f64::INFINITY, Par::Seq),
-            Err(LdltError::Breakdown(_))
-        ));
+        assert!(matches!(ldlt.factorize(nan.mat(), 2.0, Par::Seq), Err(LdltError::Breakdown(_))));
+        assert!(matches!(ldlt.factorize(a.mat(), f64::INFINITY, Par::Seq), Err(LdltError::Breakdown(_))));
         // Still usable afterwards.
         assert!(ldlt.factorize(a.mat(), 2.0, Par::Seq).is_ok());
     }
@@ -745,16 +619,11 @@ fn nan_offdiagonal_in_larger_matrix_is_breakdown() {
     let mut a = spd_values(&p, &mut rng);
     // Put a NaN in some lower-triangle off-diagonal entry.
     let j = 20;
-    let k = (a.col_ptr[j]..a.col_ptr[j + 1])
-        .find(|&k| a.row_idx[k] > j)
-        .unwrap();
+    let k = (a.col_ptr[j]..a.col_ptr[j + 1]).find(|&k| a.row_idx[k] > j).unwrap();
     a.val[k] = f64::NAN;
     for v in VARIANTS {
         let mut ldlt = analyse(&a, v);
-        assert!(matches!(
-            ldlt.factorize(a.mat(), 0.0, Par::Seq),
-            Err(LdltError::Breakdown(_))
-        ));
+        assert!(matches!(ldlt.factorize(a.mat(), 0.0, Par::Seq), Err(LdltError::Breakdown(_))));
     }
 }
 
@@ -776,18 +645,12 @@ fn invalid_patterns_are_symbolic_errors() {
     let col_ptr = vec![0usize, 2, 3];
     let row_idx = vec![0usize, 1, 0];
     let sym = SymbolicSparseColMatRef::new_checked(2, 2, &col_ptr, None, &row_idx);
-    assert!(matches!(
-        SparseLdlt::analyse(sym),
-        Err(LdltError::Symbolic(_))
-    ));
+    assert!(matches!(SparseLdlt::analyse(sym), Err(LdltError::Symbolic(_))));
     // Non-square.
     let col_ptr = vec![0usize, 1, 2];
     let row_idx = vec![0usize, 1];
     let sym = SymbolicSparseColMatRef::new_checked(3, 2, &col_ptr, None, &row_idx);
-    assert!(matches!(
-        SparseLdlt::analyse(sym),
-        Err(LdltError::Symbolic(_))
-    ));
+    assert!(matches!(SparseLdlt::analyse(sym), Err(LdltError::Symbolic(_))));
     // Factorizing a different pattern than analysed.
     let mut rng = Rng(1);
     let p1 = grid_pattern(4, 4, false, 0, &mut rng);
@@ -795,15 +658,9 @@ fn invalid_patterns_are_symbolic_errors() {
     let a1 = spd_values(&p1, &mut rng);
     let a2 = spd_values(&p2, &mut rng);
     let mut ldlt = SparseLdlt::analyse(a1.sym()).unwrap();
-    assert!(matches!(
-        ldlt.factorize(a2.mat(), 0.0, Par::Seq),
-        Err(LdltError::Symbolic(_))
-    ));
+    assert!(matches!(ldlt.factorize(a2.mat(), 0.0, Par::Seq), Err(LdltError::Symbolic(_))));
     let small = spd_values(&grid_pattern(3, 3, false, 0, &mut rng), &mut rng);
-    assert!(matches!(
-        ldlt.factorize(small.mat(), 0.0, Par::Seq),
-        Err(LdltError::Symbolic(_))
-    ));
+    assert!(matches!(ldlt.factorize(small.mat(), 0.0, Par::Seq), Err(LdltError::Symbolic(_))));
     // Same pattern in a separate allocation is fine.
     let a1b = spd_values(&p1, &mut rng);
     assert!(ldlt.factorize(a1b.mat(), 0.0, Par::Seq).is_ok());
@@ -821,28 +678,15 @@ fn empty_matrix() {
     let sym = SymbolicSparseColMatRef::new_checked(0, 0, &col_ptr, None, &row_idx);
     let mut ldlt = SparseLdlt::analyse(sym).unwrap();
     assert_eq!(ldlt.n(), 0);
-    let inertia = ldlt
-        .factorize(SparseColMatRef::new(sym, &val), 1.0, Par::Seq)
-        .unwrap();
-    assert_eq!(
-        inertia,
-        Inertia {
-            negative: 0,
-            zero: 0,
-            positive: 0
-        }
-    );
+    let inertia = ldlt.factorize(SparseColMatRef::new(sym, &val), 1.0, Par::Seq).unwrap();
+    assert_eq!(inertia, Inertia { negative: 0, zero: 0, positive: 0 });
     let mut x: Vec<f64> = vec![];
     ldlt.solve_in_place(&mut x, Par::Seq);
 }
 
 #[test]
 fn inertia_serializes() {
-    let i = Inertia {
-        negative: 1,
-        zero: 0,
-        positive: 2,
-    };
+    let i = Inertia { negative: 1, zero: 0, positive: 2 };
     let s = serde_json::to_string(&i).unwrap();
     assert_eq!(s, r#"{"negative":1,"zero":0,"positive":2}"#);
 }

@@ -13,52 +13,26 @@ fn scratch_dir(test: &str) -> PathBuf {
 }
 
 /// Awkward but exactly representable-on-round-trip values.
-const TRICKY: [f64; 12] = [
-    1e-300,
-    -0.1,
-    1.0 / 3.0,
-    -0.0,
-    5e-324,
-    f64::MAX,
-    f64::MIN_POSITIVE,
-    1e16,
-    -123456789.12345679,
-    2.0 / 3.0e10,
-    0.1 + 0.2,
-    1e-5,
-];
+const TRICKY: [f64; 12] =
+    [1e-300, -0.1, 1.0 / 3.0, -0.0, 5e-324, f64::MAX, f64::MIN_POSITIVE, 1e16, -123456789.12345679, 2.0 / 3.0e10, 0.1 + 0.2, 1e-5];
 
 fn array(name: &str, components: usize, count: usize, seed: usize) -> DataArray {
-    let values = (0..count * components)
-        .map(|i| TRICKY[(i + seed) % TRICKY.len()] * if i % 2 == 0 { 1.0 } else { -7.0 })
-        .collect();
-    DataArray {
-        name: name.to_string(),
-        components,
-        values,
-    }
+    let values = (0..count * components).map(|i| TRICKY[(i + seed) % TRICKY.len()] * if i % 2 == 0 { 1.0 } else { -7.0 }).collect();
+    DataArray { name: name.to_string(), components, values }
 }
 
 /// Two triangles sharing an edge, with data of 1, 2, 3 and 9 components.
 fn sample_mesh() -> VtuMesh {
     let mut mesh = VtuMesh {
-        points: vec![
-            [0.0, 0.0, 0.0],
-            [1.0, -0.1, 1e-300],
-            [1.0 / 3.0, 1.0, -0.0],
-            [-5e-324, 2.5, f64::MAX],
-        ],
+        points: vec![[0.0, 0.0, 0.0], [1.0, -0.1, 1e-300], [1.0 / 3.0, 1.0, -0.0], [-5e-324, 2.5, f64::MAX]],
         triangles: vec![[0, 1, 2], [0, 2, 3]],
         ..Default::default()
     };
     for (k, comps) in [1, 2, 3, 9].into_iter().enumerate() {
-        mesh.point_data
-            .push(array(&format!("p{comps}"), comps, 4, k));
-        mesh.cell_data
-            .push(array(&format!("c{comps}"), comps, 2, k + 5));
+        mesh.point_data.push(array(&format!("p{comps}"), comps, 4, k));
+        mesh.cell_data.push(array(&format!("c{comps}"), comps, 2, k + 5));
     }
-    mesh.point_data
-        .push(array("name with \"quotes\" & <tags>", 1, 4, 3));
+    mesh.point_data.push(array("name with \"quotes\" & <tags>", 1, 4, 3));
     mesh.metadata = vec![
         (
             "config".to_string(),
@@ -67,10 +41,7 @@ fn sample_mesh() -> VtuMesh {
         ),
         ("version".to_string(), "0.1.0-dev".to_string()),
         ("".to_string(), "".to_string()),
-        (
-            "key = with spaces".to_string(),
-            "  padded value  ".to_string(),
-        ),
+        ("key = with spaces".to_string(), "  padded value  ".to_string()),
         ("unicode π".to_string(), "≈ 3.14 — ü ✓".to_string()),
         ("version".to_string(), "duplicate keys keep order".to_string()),
     ];
@@ -97,10 +68,7 @@ fn parse_err(text: &str) -> String {
         Ok(_) => panic!("expected an error for:\n{text}"),
         Err(e) => {
             let msg = e.to_string();
-            assert!(
-                msg.starts_with("mesh.vtu: "),
-                "message must name the file: {msg}"
-            );
+            assert!(msg.starts_with("mesh.vtu: "), "message must name the file: {msg}");
             assert!(!msg.contains('\n'), "message must be one line: {msg}");
             msg
         }
@@ -204,16 +172,11 @@ fn reads_paraview_style_file() {
     let height = mesh.point_array("height").expect("height");
     assert_eq!((height.components, height.values.len()), (1, 4));
     assert_eq!(mesh.point_array("Normals").map(|a| a.components), Some(3));
-    assert_eq!(
-        mesh.cell_array("material").map(|a| a.values.clone()),
-        Some(vec![1.0, 2.0])
-    );
+    assert_eq!(mesh.cell_array("material").map(|a| a.values.clone()), Some(vec![1.0, 2.0]));
     assert!(mesh.metadata.is_empty());
 
     // Int32 cell arrays, CRLF line endings, offsets with a leading 0.
-    let text = paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "0 3 6", "5 5")
-        .replace("Int64", "Int32")
-        .replace('\n', "\r\n");
+    let text = paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "0 3 6", "5 5").replace("Int64", "Int32").replace('\n', "\r\n");
     assert_eq!(parse(&text, "pv.vtu").expect("variant").triangles.len(), 2);
 }
 
@@ -238,10 +201,8 @@ fn every_truncation_is_an_error() {
 
 #[test]
 fn binary_and_appended_formats_are_rejected() {
-    let text = paraview_file("AAAAAAAAAAA=", "0 1 2 0 2 3", "3 6", "5 5").replace(
-        r#"NumberOfComponents="3" format="ascii" RangeMin="0""#,
-        r#"NumberOfComponents="3" format="binary" RangeMin="0""#,
-    );
+    let text = paraview_file("AAAAAAAAAAA=", "0 1 2 0 2 3", "3 6", "5 5")
+        .replace(r#"NumberOfComponents="3" format="ascii" RangeMin="0""#, r#"NumberOfComponents="3" format="binary" RangeMin="0""#);
     let msg = parse_err(&text);
     assert!(msg.contains("only format=\"ascii\" is supported"), "{msg}");
 
@@ -286,10 +247,7 @@ fn out_of_range_index_is_rejected() {
 
 #[test]
 fn non_triangle_cells_are_rejected() {
-    let msg = parse_err(
-        &paraview_file(GOOD_POINTS, "0 1 2 3", "4", "9")
-            .replace(r#"NumberOfCells="2""#, r#"NumberOfCells="1""#),
-    );
+    let msg = parse_err(&paraview_file(GOOD_POINTS, "0 1 2 3", "4", "9").replace(r#"NumberOfCells="2""#, r#"NumberOfCells="1""#));
     assert!(msg.contains("cell type 9 (quad)"), "{msg}");
     let msg = parse_err(&paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "3 6", "5 10"));
     assert!(msg.contains("cell 1 has VTK cell type 10 (tetra)"), "{msg}");
@@ -314,60 +272,27 @@ fn malformed_content_is_rejected() {
     let cases: Vec<(String, &str)> = vec![
         (String::new(), "no XML root element"),
         ("not xml at all".to_string(), "unexpected text"),
-        (
-            paraview_file("0 0 0 1 0 0 1 1 0", "0 1 2 0 2 3", "3 6", "5 5"),
-            "Points has 9 values, expected 12",
-        ),
-        (
-            paraview_file("0 0 0 1 zero 0 1 1 0 0 1 0", "0 1 2 0 2 3", "3 6", "5 5"),
-            "invalid number 'zero'",
-        ),
-        (
-            paraview_file(GOOD_POINTS, "0 1 2 0 2 -3", "3 6", "5 5"),
-            "negative value '-3'",
-        ),
-        (
-            paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "3 6", "5"),
-            "'types' has 1 values, expected 2",
-        ),
-        (
-            paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "3 5", "5 5"),
-            "do not describe 3 vertices",
-        ),
+        (paraview_file("0 0 0 1 0 0 1 1 0", "0 1 2 0 2 3", "3 6", "5 5"), "Points has 9 values, expected 12"),
+        (paraview_file("0 0 0 1 zero 0 1 1 0 0 1 0", "0 1 2 0 2 3", "3 6", "5 5"), "invalid number 'zero'"),
+        (paraview_file(GOOD_POINTS, "0 1 2 0 2 -3", "3 6", "5 5"), "negative value '-3'"),
+        (paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "3 6", "5"), "'types' has 1 values, expected 2"),
+        (paraview_file(GOOD_POINTS, "0 1 2 0 2 3", "3 5", "5 5"), "do not describe 3 vertices"),
         (
             good.replace("0 0 1 0 0 1\n          0 0 1 0 0 1", "0 0 1 0 0 1"),
             "point data 'Normals' has 6 values, expected 12 (4 points x 3 components)",
         ),
         (
-            good.replace(
-                r#"Name="Normals" NumberOfComponents="3""#,
-                r#"Name="Normals" NumberOfComponents="2""#,
-            ),
+            good.replace(r#"Name="Normals" NumberOfComponents="3""#, r#"Name="Normals" NumberOfComponents="2""#),
             "point data 'Normals' has 12 values, expected 8",
         ),
         (
-            good.replace(
-                &good[good.find("      <Points>").unwrap()..good.find("      <Cells>").unwrap()],
-                "",
-            ),
+            good.replace(&good[good.find("      <Points>").unwrap()..good.find("      <Cells>").unwrap()], ""),
             "<Piece> has no <Points> element",
         ),
-        (
-            good.replace(r#"NumberOfPoints="4""#, r#"NumberOfPoints="four""#),
-            "invalid NumberOfPoints",
-        ),
-        (
-            good.replace("</Cells>", "</Cell>"),
-            "does not match <Cells>",
-        ),
-        (
-            good.replace("UnstructuredGrid\" version", "PolyData\" version"),
-            "only UnstructuredGrid is supported",
-        ),
-        (
-            good.replace("RangeMin=\"1\"", "RangeMin=\"&bogus;\""),
-            "unknown entity reference",
-        ),
+        (good.replace(r#"NumberOfPoints="4""#, r#"NumberOfPoints="four""#), "invalid NumberOfPoints"),
+        (good.replace("</Cells>", "</Cell>"), "does not match <Cells>"),
+        (good.replace("UnstructuredGrid\" version", "PolyData\" version"), "only UnstructuredGrid is supported"),
+        (good.replace("RangeMin=\"1\"", "RangeMin=\"&bogus;\""), "unknown entity reference"),
     ];
     for (text, expected) in cases {
         let msg = parse_err(&text);
@@ -381,11 +306,7 @@ fn write_validates_data_lengths() {
     let mut mesh = sample_mesh();
     mesh.point_data[1].values.pop();
     let err = write_vtu(&dir.join("m.vtu"), &mesh).expect_err("short array");
-    assert!(
-        err.to_string()
-            .contains("point data 'p2' has 7 values, expected 8 (4 points x 2 components)"),
-        "{err}"
-    );
+    assert!(err.to_string().contains("point data 'p2' has 7 values, expected 8 (4 points x 2 components)"), "{err}");
     let mut mesh = sample_mesh();
     mesh.cell_data[0].components = 0;
     assert!(write_vtu(&dir.join("m.vtu"), &mesh).is_err());
@@ -399,32 +320,19 @@ fn write_atomic_leaves_no_temp_file() {
     write_atomic(&path, b"first").expect("write into missing directory");
     write_atomic(&path, b"second").expect("overwrite");
     assert_eq!(std::fs::read(&path).unwrap(), b"second");
-    let names: Vec<String> = std::fs::read_dir(path.parent().unwrap())
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
+    let names: Vec<String> =
+        std::fs::read_dir(path.parent().unwrap()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     assert_eq!(names, vec!["out.txt".to_string()]);
 
     // write_vtu goes through write_atomic as well.
     write_vtu(&dir.join("m.vtu"), &sample_mesh()).expect("write");
-    let leftovers = std::fs::read_dir(&dir)
-        .unwrap()
-        .filter(|e| {
-            e.as_ref()
-                .unwrap()
-                .file_name()
-                .to_string_lossy()
-                .contains(".tmp.")
-        })
-        .count();
+    let leftovers =
+        std::fs::read_dir(&dir).unwrap().filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().contains(".tmp.")).count();
     assert_eq!(leftovers, 0);
 
     // A missing file is an Io error that names the file.
     let err = read_vtu(&dir.join("absent.vtu")).expect_err("missing");
-    assert!(
-        matches!(err, VtuError::Io(_)) && err.to_string().contains("absent.vtu"),
-        "{err}"
-    );
+    assert!(matches!(err, VtuError::Io(_)) && err.to_string().contains("absent.vtu"), "{err}");
 }
 
 #[test]
@@ -433,14 +341,10 @@ fn random_corruption_never_panics() {
     // each must parse or fail cleanly (a panic fails the test).
     let text = to_string(&sample_mesh());
     let chars: Vec<char> = text.chars().collect();
-    let alphabet: Vec<char> = "<>/=\"' &;#x-!?[]0123456789.eE+\nabcPointsDataArray\u{e9}"
-        .chars()
-        .collect();
+    let alphabet: Vec<char> = "<>/=\"' &;#x-!?[]0123456789.eE+\nabcPointsDataArray\u{e9}".chars().collect();
     let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
     let mut next = |n: usize| {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         ((state >> 33) as usize) % n
     };
     for _ in 0..3000 {

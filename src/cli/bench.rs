@@ -139,15 +139,28 @@ fn solvers(a: &BenchArgs) -> Result<(), CliError> {
     if a.json {
         print_json(&summary);
     } else {
-        println!("ridgesim {} bench --solvers: λ = {:e}, resolution {} ({} nodes), target |g| = {:.2e}, limit {} s",
-            super::VERSION, config.lambda, config.resolution, ridge.model.sheet.n_nodes(), target, a.time_limit);
+        println!(
+            "ridgesim {} bench --solvers: λ = {:e}, resolution {} ({} nodes), target |g| = {:.2e}, limit {} s",
+            super::VERSION,
+            config.lambda,
+            config.resolution,
+            ridge.model.sheet.n_nodes(),
+            target,
+            a.time_limit
+        );
         println!("  method   seconds     iterations   |g|         energy          converged   Newton speed-up");
         for r in &rows {
             let conv = r["converged"].as_bool().unwrap_or(false);
             let speed = r["speedup_of_newton"].as_f64().map_or("—".to_string(), |s| format!("{}{s:.0}×", if conv { "" } else { "> " }));
-            println!("  {:<7}  {:>9.2}  {:>11}   {:.2e}    {:.10}   {:<9}   {speed}",
-                r["method"].as_str().unwrap_or(""), r["seconds"].as_f64().unwrap_or(0.0), r["iterations"],
-                r["gradient_norm"].as_f64().unwrap_or(0.0), r["energy"].as_f64().unwrap_or(0.0), conv);
+            println!(
+                "  {:<7}  {:>9.2}  {:>11}   {:.2e}    {:.10}   {:<9}   {speed}",
+                r["method"].as_str().unwrap_or(""),
+                r["seconds"].as_f64().unwrap_or(0.0),
+                r["iterations"],
+                r["gradient_norm"].as_f64().unwrap_or(0.0),
+                r["energy"].as_f64().unwrap_or(0.0),
+                conv
+            );
         }
     }
     Ok(())

@@ -57,7 +57,8 @@ pub fn quadratic_fit(delta: &[f64], energy: &[f64]) -> Option<(f64, f64, f64)> {
         }
     }
     let det = |m: [[f64; 3]; 3]| {
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
     };
     let d0 = det(a);
     if d0.abs() < 1e-300 {
@@ -101,7 +102,14 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     crate::error::positive("threshold-tolerance", a.threshold_tolerance)?;
     crate::error::in_range("imperfection", a.imperfection, 0.0, 0.1)?;
     let mut ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
-    let load = LoadSettings { growth: a.growth, threshold_tolerance: a.threshold_tolerance, imperfection: a.imperfection, seed: a.seed, max_steps: a.max_steps, ..Default::default() };
+    let load = LoadSettings {
+        growth: a.growth,
+        threshold_tolerance: a.threshold_tolerance,
+        imperfection: a.imperfection,
+        seed: a.seed,
+        max_steps: a.max_steps,
+        ..Default::default()
+    };
     let mut start = ridge.rest_guess();
     if a.imperfection > 0.0 {
         let imp = crate::load::imperfection(&ridge, a.imperfection, a.seed);
@@ -112,24 +120,36 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     let show = !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let bar = if show { indicatif::ProgressBar::new_spinner() } else { indicatif::ProgressBar::hidden() };
     let mut on_step = |s: &LoadStep| {
-        bar.set_message(format!("C_P = {:.3e}  Δ = {:.4e}  E = {:.5}  {}", s.load, s.delta, s.energies.bending + s.energies.stretching, if s.buckled { "buckled" } else { "" }));
+        bar.set_message(format!(
+            "C_P = {:.3e}  Δ = {:.4e}  E = {:.5}  {}",
+            s.load,
+            s.delta,
+            s.energies.bending + s.energies.stretching,
+            if s.buckled { "buckled" } else { "" }
+        ));
         bar.tick();
     };
     let t0 = std::time::Instant::now();
     let path = {
-        let mut run = LoadRun { ridge: &mut ridge, solve: SolveSettings { progress: a.trace, ..Default::default() }, load, on_step: &mut on_step };
+        let mut run =
+            LoadRun { ridge: &mut ridge, solve: SolveSettings { progress: a.trace, ..Default::default() }, load, on_step: &mut on_step };
         run.run(&start).map_err(|e| CliError::Failed(e.to_string()))?
     };
     bar.finish_and_clear();
     let seconds = t0.elapsed().as_secs_f64();
     // path.csv
-    let mut csv = String::from("load_cp,delta,energy_bending,energy_stretching,energy_potential,lowest_eigenvalue,stable,ridge_strain_mid,buckled\n");
+    let mut csv =
+        String::from("load_cp,delta,energy_bending,energy_stretching,energy_potential,lowest_eigenvalue,stable,ridge_strain_mid,buckled\n");
     csv += &step_csv_row(&path.rest);
     for s in &path.steps {
         csv += &step_csv_row(s);
     }
     crate::io::write_atomic(&a.out.join("path.csv"), csv.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
-    let write_state = |name: &str, s: &LoadStep, ridge: &mut crate::config::Ridge, summary: &serde_json::Value| -> Result<crate::observe::RidgeProfile, CliError> {
+    let write_state = |name: &str,
+                       s: &LoadStep,
+                       ridge: &mut crate::config::Ridge,
+                       summary: &serde_json::Value|
+     -> Result<crate::observe::RidgeProfile, CliError> {
         ridge.model.load = Some(crate::energy::TipLoad { strength: s.load, centres: crate::load::tip_centres(ridge) });
         let x = ridge.model.sheet.positions(&s.q);
         let profile = ridge_profile(ridge, &s.q, &x);
@@ -146,8 +166,10 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
             history: vec![],
         };
         super::relax_cmd::write_vtu_state(&a.out.join(format!("{name}.vtu")), ridge, &m, summary)?;
-        crate::io::write_atomic(&a.out.join(format!("profile_{name}.csv")), profile.ridge_csv().as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
-        crate::io::write_atomic(&a.out.join(format!("bisector_{name}.csv")), profile.bisector_csv().as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+        crate::io::write_atomic(&a.out.join(format!("profile_{name}.csv")), profile.ridge_csv().as_bytes())
+            .map_err(|e| CliError::Failed(e.to_string()))?;
+        crate::io::write_atomic(&a.out.join(format!("bisector_{name}.csv")), profile.bisector_csv().as_bytes())
+            .map_err(|e| CliError::Failed(e.to_string()))?;
         Ok(profile)
     };
     let meta = serde_json::json!({"ridgesim_version": super::VERSION, "config": config, "load": load});
@@ -166,7 +188,12 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     let (Some(ti), Some(bi)) = (path.threshold, path.buckled) else {
         let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
         crate::io::write_atomic(&a.out.join("summary.json"), text.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
-        return Err(CliError::Failed(format!("the ridge did not buckle within {} load steps (last C_P = {:e}); the path was written to {}/path.csv", path.steps.len(), path.steps.last().map_or(0.0, |s| s.load), a.out.display())));
+        return Err(CliError::Failed(format!(
+            "the ridge did not buckle within {} load steps (last C_P = {:e}); the path was written to {}/path.csv",
+            path.steps.len(),
+            path.steps.last().map_or(0.0, |s| s.load),
+            a.out.display()
+        )));
     };
     let th = &path.steps[ti];
     let bk = &path.steps[bi];
@@ -174,7 +201,10 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     let bk_profile = write_state("buckled", bk, &mut ridge, &meta)?;
     let e_c = th.energies.bending + th.energies.stretching;
     let pre: Vec<&LoadStep> = path.steps[..=ti].iter().filter(|s| !s.buckled).collect();
-    let fit = quadratic_fit(&pre.iter().map(|s| s.delta).collect::<Vec<_>>(), &pre.iter().map(|s| s.energies.bending + s.energies.stretching).collect::<Vec<_>>());
+    let fit = quadratic_fit(
+        &pre.iter().map(|s| s.delta).collect::<Vec<_>>(),
+        &pre.iter().map(|s| s.energies.bending + s.energies.stretching).collect::<Vec<_>>(),
+    );
     summary["threshold"] = serde_json::json!({
         "load": th.load, "delta": th.delta, "energy": e_c, "energies": th.energies, "max_ratio": th_profile.max_ratio(),
         "ridge_strain_mid": th.ridge_strain, "lowest_eigenvalue": th.lowest_eigenvalue, "load_precision": bk.load / th.load - 1.0,
@@ -193,10 +223,32 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     if a.json {
         print_json(&summary);
     } else {
-        println!("ridgesim {} buckle: λ = {:e}, dihedral {}°, {} flanks, resolution {} ({} nodes), {} load steps, {:.1} s", super::VERSION, config.lambda, config.dihedral_deg, config.flanks.name(), config.resolution, ridge.model.sheet.n_nodes(), path.steps.len(), seconds);
+        println!(
+            "ridgesim {} buckle: λ = {:e}, dihedral {}°, {} flanks, resolution {} ({} nodes), {} load steps, {:.1} s",
+            super::VERSION,
+            config.lambda,
+            config.dihedral_deg,
+            config.flanks.name(),
+            config.resolution,
+            ridge.model.sheet.n_nodes(),
+            path.steps.len(),
+            seconds
+        );
         println!("  rest:      E₀ = {e_rest:.6}");
-        println!("  threshold: C_P = {:.4e}  Δ_c = {:.5e}  E_c = {e_c:.6}  E_c/E₀ = {:.4}  max |ε|/(hC) = {:.3} (cylinder 0.61)", th.load, th.delta, e_c / e_rest, th_profile.max_ratio());
-        println!("  buckled:   E = {:.6}  ridge strain {:.3e} (threshold {:.3e})  new ridge at {:.3} of the length from a vertex", bk.energies.bending + bk.energies.stretching, bk.ridge_strain, th.ridge_strain, bk_profile.buckle_position());
+        println!(
+            "  threshold: C_P = {:.4e}  Δ_c = {:.5e}  E_c = {e_c:.6}  E_c/E₀ = {:.4}  max |ε|/(hC) = {:.3} (cylinder 0.61)",
+            th.load,
+            th.delta,
+            e_c / e_rest,
+            th_profile.max_ratio()
+        );
+        println!(
+            "  buckled:   E = {:.6}  ridge strain {:.3e} (threshold {:.3e})  new ridge at {:.3} of the length from a vertex",
+            bk.energies.bending + bk.energies.stretching,
+            bk.ridge_strain,
+            th.ridge_strain,
+            bk_profile.buckle_position()
+        );
         if let Some((_, gamma, delta0)) = fit {
             println!("  fit E = E₀ + ½Γ(Δ−Δ₀)²: Γ = {gamma:.4e}, Δ₀ = {delta0:.4e}");
         }

@@ -63,7 +63,11 @@ pub fn run(a: MeshArgs) -> Result<(), CliError> {
             summary["across_ridge_spacing_mid"].as_f64().unwrap_or(0.0),
             config.lambda.cbrt() / summary["across_ridge_spacing_mid"].as_f64().unwrap_or(1.0)
         );
-        println!("  worst neighbour size ratio {:.3}   worst bending-fit condition {:.1}", q.worst_neighbour_ratio, sheet.worst_fit_condition());
+        println!(
+            "  worst neighbour size ratio {:.3}   worst bending-fit condition {:.1}",
+            q.worst_neighbour_ratio,
+            sheet.worst_fit_condition()
+        );
         println!("  wrote {}", path.display());
     }
     Ok(())

@@ -14,7 +14,12 @@ use std::process::ExitCode;
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 #[derive(Parser, Debug)]
-#[command(name = "ridgesim", version, about = "Stretching ridges in thin elastic sheets: rest, load, buckling", allow_negative_numbers = true)]
+#[command(
+    name = "ridgesim",
+    version,
+    about = "Stretching ridges in thin elastic sheets: rest, load, buckling",
+    allow_negative_numbers = true
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

@@ -89,7 +89,14 @@ pub fn relax(ridge: &Ridge, method: Method, settings: &SolveSettings, start: Sta
     }
 }
 
-fn summary_json(ridge: &Ridge, m: &Minimized, method: Method, settings: &SolveSettings, start: Start, converged: bool) -> serde_json::Value {
+fn summary_json(
+    ridge: &Ridge,
+    m: &Minimized,
+    method: Method,
+    settings: &SolveSettings,
+    start: Start,
+    converged: bool,
+) -> serde_json::Value {
     let x = ridge.model.sheet.positions(&m.q);
     let obs = crate::observe::ridge_observables(ridge, &x);
     let c = &ridge.config;
@@ -155,7 +162,12 @@ pub fn write_vtu_state(path: &Path, ridge: &Ridge, m: &Minimized, summary: &serd
 
 fn settings_from(a: &RelaxArgs) -> Result<SolveSettings, CliError> {
     crate::error::positive("tolerance", a.tolerance)?;
-    Ok(SolveSettings { tolerance: a.tolerance, max_iterations: a.max_iterations, progress: !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr()), ..Default::default() })
+    Ok(SolveSettings {
+        tolerance: a.tolerance,
+        max_iterations: a.max_iterations,
+        progress: !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        ..Default::default()
+    })
 }
 
 pub fn run(a: RelaxArgs) -> Result<(), CliError> {
@@ -181,15 +193,43 @@ pub fn run(a: RelaxArgs) -> Result<(), CliError> {
         print_json(&summary);
     } else {
         let e = &m.energies;
-        println!("ridgesim {} relax: λ = {:e}, dihedral {}°, {} flanks, resolution {} ({} nodes)", super::VERSION, config.lambda, config.dihedral_deg, config.flanks.name(), config.resolution, ridge.model.sheet.n_nodes());
-        println!("  energy: bending {:.6}  stretching {:.6}  total {:.6}  (B/S = {:.3})", e.bending, e.stretching, e.total, e.bending / e.stretching);
-        println!("  vertex distance {:.6}   insets {:.4e} {:.4e}", summary["vertex_distance"].as_f64().unwrap_or(f64::NAN), summary["vertex_insets"][0].as_f64().unwrap_or(f64::NAN), summary["vertex_insets"][1].as_f64().unwrap_or(f64::NAN));
-        println!("  {} iterations, |g| = {:.2e}, last ΔE = {:.2e}, {}, {:.2} s", m.iterations, m.gradient_norm, m.last_energy_change, if m.stable { "certified minimum (no negative Hessian eigenvalue)" } else { "NOT certified" }, m.seconds);
+        println!(
+            "ridgesim {} relax: λ = {:e}, dihedral {}°, {} flanks, resolution {} ({} nodes)",
+            super::VERSION,
+            config.lambda,
+            config.dihedral_deg,
+            config.flanks.name(),
+            config.resolution,
+            ridge.model.sheet.n_nodes()
+        );
+        println!(
+            "  energy: bending {:.6}  stretching {:.6}  total {:.6}  (B/S = {:.3})",
+            e.bending,
+            e.stretching,
+            e.total,
+            e.bending / e.stretching
+        );
+        println!(
+            "  vertex distance {:.6}   insets {:.4e} {:.4e}",
+            summary["vertex_distance"].as_f64().unwrap_or(f64::NAN),
+            summary["vertex_insets"][0].as_f64().unwrap_or(f64::NAN),
+            summary["vertex_insets"][1].as_f64().unwrap_or(f64::NAN)
+        );
+        println!(
+            "  {} iterations, |g| = {:.2e}, last ΔE = {:.2e}, {}, {:.2} s",
+            m.iterations,
+            m.gradient_norm,
+            m.last_energy_change,
+            if m.stable { "certified minimum (no negative Hessian eigenvalue)" } else { "NOT certified" },
+            m.seconds
+        );
         println!("  wrote {}/summary.json, {}/sheet.vtu", a.out.display(), a.out.display());
     }
     match err {
         None if converged => Ok(()),
-        None => Err(CliError::Failed("the minimiser stopped at a state that is not a certified minimum; its last state was written but is not a result".into())),
+        None => Err(CliError::Failed(
+            "the minimiser stopped at a state that is not a certified minimum; its last state was written but is not a result".into(),
+        )),
         Some(e) => Err(CliError::Failed(format!("{e}; the last state was written to {} but is not a result", a.out.display()))),
     }
 }
@@ -208,7 +248,9 @@ pub fn power_fit(lambdas: &[f64], energies: &[f64]) -> (f64, f64) {
 
 fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSettings, start: Start) -> Result<(), CliError> {
     let mut rows = Vec::new();
-    let mut csv = String::from("lambda,resolution,nodes,energy_total,energy_bending,energy_stretching,bending_to_stretching,vertex_distance,inset_a,inset_b,iterations,seconds,stable,refined_resolution,refined_energy,refinement_change\n");
+    let mut csv = String::from(
+        "lambda,resolution,nodes,energy_total,energy_bending,energy_stretching,bending_to_stretching,vertex_distance,inset_a,inset_b,iterations,seconds,stable,refined_resolution,refined_energy,refinement_change\n",
+    );
     for &lambda in &a.lambdas {
         let config = RidgeConfig { lambda, ..base };
         config.validate()?;
@@ -227,7 +269,14 @@ fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSetti
         let change = (renergy - m.energies.total) / m.energies.total;
         let e = m.energies;
         if !a.quiet && !a.json {
-            eprintln!("  λ = {lambda:.3e}: E = {:.6} (B/S {:.3}), {} its, {:.1} s; refined E = {renergy:.6} ({:+.3}%)", e.total, e.bending / e.stretching, m.iterations, m.seconds, change * 100.0);
+            eprintln!(
+                "  λ = {lambda:.3e}: E = {:.6} (B/S {:.3}), {} its, {:.1} s; refined E = {renergy:.6} ({:+.3}%)",
+                e.total,
+                e.bending / e.stretching,
+                m.iterations,
+                m.seconds,
+                change * 100.0
+            );
         }
         csv += &format!(
             "{lambda:e},{},{},{},{},{},{},{},{},{},{},{},{},{rres},{renergy},{change}\n",
@@ -259,7 +308,8 @@ fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSetti
         "fit": { "prefactor": prefactor, "exponent_b": b, "paper_b": -0.32, "theory_b": -1.0 / 3.0, "inset_exponent": b_inset },
     });
     crate::io::write_atomic(&a.out.join("sweep.csv"), csv.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
-    crate::io::write_atomic(&a.out.join("sweep.json"), serde_json::to_string_pretty(&summary).unwrap_or_default().as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+    crate::io::write_atomic(&a.out.join("sweep.json"), serde_json::to_string_pretty(&summary).unwrap_or_default().as_bytes())
+        .map_err(|e| CliError::Failed(e.to_string()))?;
     if a.json {
         print_json(&summary);
     } else {

@@ -173,15 +173,8 @@ impl Model {
             true,
             kind == HessianKind::Projected,
         );
-        let mut b = bend::evaluate(
-            self.bend_params(t),
-            &self.sheet.bend[t].fit,
-            &self.curvature0(t),
-            &own,
-            &opp,
-            true,
-            kind == HessianKind::Exact,
-        );
+        let mut b =
+            bend::evaluate(self.bend_params(t), &self.sheet.bend[t].fit, &self.curvature0(t), &own, &opp, true, kind == HessianKind::Exact);
         for a in 0..3 {
             b.grad[a] = add(b.grad[a], s.grad[a]);
             for c in 0..3 {
@@ -193,10 +186,9 @@ impl Model {
 
     fn tip_energy(&self, x: &[Vec3]) -> f64 {
         match &self.load {
-            Some(load) if load.strength > 0.0 => (0..x.len())
-                .into_par_iter()
-                .map(|i| tip::evaluate(load, self.sheet.lumped_area[i], x[i], false).0)
-                .sum(),
+            Some(load) if load.strength > 0.0 => {
+                (0..x.len()).into_par_iter().map(|i| tip::evaluate(load, self.sheet.lumped_area[i], x[i], false).0).sum()
+            }
             _ => 0.0,
         }
     }

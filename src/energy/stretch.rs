@@ -145,7 +145,13 @@ fn positive_part(s: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
         return [[0.0; 2]; 2];
     }
     // Eigenvector of l1.
-    let v = if b.abs() > 1e-300 { [l1 - d, b] } else if a >= d { [1.0, 0.0] } else { [0.0, 1.0] };
+    let v = if b.abs() > 1e-300 {
+        [l1 - d, b]
+    } else if a >= d {
+        [1.0, 0.0]
+    } else {
+        [0.0, 1.0]
+    };
     let n2 = v[0] * v[0] + v[1] * v[1];
     [[l1 * v[0] * v[0] / n2, l1 * v[0] * v[1] / n2], [l1 * v[1] * v[0] / n2, l1 * v[1] * v[1] / n2]]
 }

@@ -75,24 +75,16 @@ const VTK_TRIANGLE: usize = 5;
 const META_PREFIX: &str = "ridgesim:";
 /// Deepest element nesting accepted (VTK files use about 7 levels).
 const MAX_DEPTH: usize = 64;
-const INT_TYPES: &[&str] = &[
-    "Int8", "Int16", "Int32", "Int64", "UInt8", "UInt16", "UInt32", "UInt64",
-];
+const INT_TYPES: &[&str] = &["Int8", "Int16", "Int32", "Int64", "UInt8", "UInt16", "UInt32", "UInt64"];
 const FLOAT_TYPES: &[&str] = &["Float32", "Float64"];
 
 fn parse_error(path: &str, message: impl Into<String>) -> VtuError {
-    VtuError::Parse {
-        path: path.to_string(),
-        message: message.into(),
-    }
+    VtuError::Parse { path: path.to_string(), message: message.into() }
 }
 
 /// Wrap an I/O error so that its message names the file.
 fn io_error(path: &Path, e: std::io::Error) -> VtuError {
-    VtuError::Io(std::io::Error::new(
-        e.kind(),
-        format!("{}: {e}", path.display()),
-    ))
+    VtuError::Io(std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))
 }
 
 // ---------------------------------------------------------------------------
@@ -110,57 +102,33 @@ pub fn write_vtu(path: &Path, mesh: &VtuMesh) -> Result<(), VtuError> {
 fn validate(mesh: &VtuMesh, path: &str) -> Result<(), VtuError> {
     for (i, p) in mesh.points.iter().enumerate() {
         if let Some(c) = p.iter().find(|c| !c.is_finite()) {
-            return Err(parse_error(
-                path,
-                format!("point {i} has a non-finite coordinate ({c})"),
-            ));
+            return Err(parse_error(path, format!("point {i} has a non-finite coordinate ({c})")));
         }
     }
     let n = mesh.points.len();
     for (i, t) in mesh.triangles.iter().enumerate() {
         if let Some(v) = t.iter().find(|&&v| v >= n) {
-            return Err(parse_error(
-                path,
-                format!("triangle {i} references point {v}, but there are only {n} points"),
-            ));
+            return Err(parse_error(path, format!("triangle {i} references point {v}, but there are only {n} points")));
         }
     }
     validate_arrays(&mesh.point_data, "point", n, "points", path)?;
     validate_arrays(&mesh.cell_data, "cell", mesh.triangles.len(), "cells", path)
 }
 
-fn validate_arrays(
-    arrays: &[DataArray],
-    kind: &str,
-    count: usize,
-    unit: &str,
-    path: &str,
-) -> Result<(), VtuError> {
+fn validate_arrays(arrays: &[DataArray], kind: &str, count: usize, unit: &str, path: &str) -> Result<(), VtuError> {
     for a in arrays {
         if !a.name.chars().all(is_xml_char) {
-            return Err(parse_error(
-                path,
-                format!(
-                    "{kind} data name {:?} contains a character XML cannot store",
-                    a.name
-                ),
-            ));
+            return Err(parse_error(path, format!("{kind} data name {:?} contains a character XML cannot store", a.name)));
         }
         let what = format!("{kind} data '{}'", a.name);
         if a.components == 0 {
             return Err(parse_error(path, format!("{what} has 0 components")));
         }
-        let expected = count
-            .checked_mul(a.components)
-            .ok_or_else(|| parse_error(path, format!("{what} is too large")))?;
+        let expected = count.checked_mul(a.components).ok_or_else(|| parse_error(path, format!("{what} is too large")))?;
         if a.values.len() != expected {
             return Err(parse_error(
                 path,
-                format!(
-                    "{what} has {} values, expected {expected} ({count} {unit} x {} components)",
-                    a.values.len(),
-                    a.components
-                ),
+                format!("{what} has {} values, expected {expected} ({count} {unit} x {} components)", a.values.len(), a.components),
             ));
         }
     }
@@ -169,20 +137,11 @@ fn validate_arrays(
 
 /// The XML text of `mesh`. Does not validate; [`write_vtu`] does.
 pub fn to_string(mesh: &VtuMesh) -> String {
-    let data_len: usize = mesh
-        .point_data
-        .iter()
-        .chain(&mesh.cell_data)
-        .map(|a| a.values.len())
-        .sum();
-    let mut out = String::with_capacity(
-        1024 + 24 * (3 * mesh.points.len() + data_len) + 32 * mesh.triangles.len(),
-    );
+    let data_len: usize = mesh.point_data.iter().chain(&mesh.cell_data).map(|a| a.values.len()).sum();
+    let mut out = String::with_capacity(1024 + 24 * (3 * mesh.points.len() + data_len) + 32 * mesh.triangles.len());
 
     out.push_str("<?xml version=\"1.0\"?>\n");
-    out.push_str(
-        "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n",
-    );
+    out.push_str("<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n");
     for (key, value) in &mesh.metadata {
         out.push_str("<!-- ");
         out.push_str(META_PREFIX);
@@ -193,17 +152,9 @@ pub fn to_string(mesh: &VtuMesh) -> String {
     }
     out.push_str("  <UnstructuredGrid>\n");
     // Writing into a String cannot fail, so fmt results are ignored below.
-    let _ = writeln!(
-        out,
-        "    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{}\">",
-        mesh.points.len(),
-        mesh.triangles.len()
-    );
+    let _ = writeln!(out, "    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{}\">", mesh.points.len(), mesh.triangles.len());
 
-    for (section, arrays) in [
-        ("PointData", &mesh.point_data),
-        ("CellData", &mesh.cell_data),
-    ] {
+    for (section, arrays) in [("PointData", &mesh.point_data), ("CellData", &mesh.cell_data)] {
         let _ = writeln!(out, "      <{section}>");
         for a in arrays {
             write_f64_array(&mut out, Some(&a.name), a.components, &a.values);
@@ -242,10 +193,7 @@ fn write_f64_array(out: &mut String, name: Option<&str>, components: usize, valu
         escape_attr(name, out);
         out.push('"');
     }
-    let _ = writeln!(
-        out,
-        " NumberOfComponents=\"{components}\" format=\"ascii\">"
-    );
+    let _ = writeln!(out, " NumberOfComponents=\"{components}\" format=\"ascii\">");
     let per_line = if components == 1 { 8 } else { components };
     for row in values.chunks(per_line.max(1)) {
         out.push_str("          ");
@@ -317,12 +265,8 @@ fn escape_attr(s: &str, out: &mut String) {
 fn escape_meta(s: &str, is_key: bool, out: &mut String) {
     for (i, c) in s.char_indices() {
         let at_edge = i == 0 || i + c.len_utf8() == s.len();
-        let escape = c == '%'
-            || c == '-'
-            || c.is_ascii_control()
-            || !is_xml_char(c)
-            || (is_key && (c == '=' || c == ' '))
-            || (c == ' ' && at_edge);
+        let escape =
+            c == '%' || c == '-' || c.is_ascii_control() || !is_xml_char(c) || (is_key && (c == '=' || c == ' ')) || (c == ' ' && at_edge);
         if escape {
             let mut buf = [0u8; 4];
             for b in c.encode_utf8(&mut buf).bytes() {
@@ -341,14 +285,9 @@ fn unescape_meta(s: &str) -> Result<String, String> {
     let mut i = 0;
     while i < b.len() {
         if b[i] == b'%' {
-            let hex = b
-                .get(i + 1..i + 3)
-                .filter(|h| h.iter().all(u8::is_ascii_hexdigit));
+            let hex = b.get(i + 1..i + 3).filter(|h| h.iter().all(u8::is_ascii_hexdigit));
             let Some(hex) = hex else {
-                return Err(format!(
-                    "invalid %-escape in metadata comment near '{}'",
-                    shorten(&s[i..])
-                ));
+                return Err(format!("invalid %-escape in metadata comment near '{}'", shorten(&s[i..])));
             };
             // Two ASCII hex digits always form a valid u8.
             let hi = (hex[0] as char).to_digit(16).unwrap_or(0);
@@ -360,8 +299,7 @@ fn unescape_meta(s: &str) -> Result<String, String> {
             i += 1;
         }
     }
-    String::from_utf8(out)
-        .map_err(|_| "metadata comment is not valid UTF-8 after unescaping".to_string())
+    String::from_utf8(out).map_err(|_| "metadata comment is not valid UTF-8 after unescaping".to_string())
 }
 
 // ---------------------------------------------------------------------------
@@ -378,43 +316,27 @@ pub fn read_vtu(path: &Path) -> Result<VtuMesh, VtuError> {
             // Usually raw binary appended data: parse a lossy copy so that the
             // more helpful error (e.g. "only format=ascii") is reported.
             parse(&String::from_utf8_lossy(&bytes), &name)?;
-            Err(parse_error(
-                &name,
-                format!("file is not valid UTF-8 (at byte {})", utf8.valid_up_to()),
-            ))
+            Err(parse_error(&name, format!("file is not valid UTF-8 (at byte {})", utf8.valid_up_to())))
         }
     }
 }
 
 /// Parse `.vtu` XML text. `path_for_messages` prefixes error messages.
 pub fn parse(text: &str, path_for_messages: &str) -> Result<VtuMesh, VtuError> {
-    let cx = Ctx {
-        text,
-        path: path_for_messages,
-    };
+    let cx = Ctx { text, path: path_for_messages };
     let doc = parse_xml(&cx)?;
     let root = &doc.root;
     if root.name != "VTKFile" {
-        return Err(cx.err_at(
-            root.offset,
-            format!("root element is <{}>, expected <VTKFile>", root.name),
-        ));
+        return Err(cx.err_at(root.offset, format!("root element is <{}>, expected <VTKFile>", root.name)));
     }
     if let Some(t) = root.attr("type")
         && t != "UnstructuredGrid"
     {
-        return Err(cx.err_at(
-            root.offset,
-            format!("VTKFile type is '{t}'; only UnstructuredGrid is supported"),
-        ));
+        return Err(cx.err_at(root.offset, format!("VTKFile type is '{t}'; only UnstructuredGrid is supported")));
     }
-    let grid = root
-        .child("UnstructuredGrid")
-        .ok_or_else(|| cx.err_at(root.offset, "<VTKFile> has no <UnstructuredGrid> element"))?;
+    let grid = root.child("UnstructuredGrid").ok_or_else(|| cx.err_at(root.offset, "<VTKFile> has no <UnstructuredGrid> element"))?;
     let mut pieces = grid.children_named("Piece");
-    let piece = pieces
-        .next()
-        .ok_or_else(|| cx.err_at(grid.offset, "<UnstructuredGrid> has no <Piece> element"))?;
+    let piece = pieces.next().ok_or_else(|| cx.err_at(grid.offset, "<UnstructuredGrid> has no <Piece> element"))?;
     if let Some(extra) = pieces.next() {
         return Err(cx.err_at(extra.offset, "multiple <Piece> elements are not supported"));
     }
@@ -426,13 +348,7 @@ pub fn parse(text: &str, path_for_messages: &str) -> Result<VtuMesh, VtuError> {
     let point_data = read_data_arrays(&cx, piece.child("PointData"), "point", n_points, "points")?;
     let cell_data = read_data_arrays(&cx, piece.child("CellData"), "cell", n_cells, "cells")?;
     let metadata = read_metadata(&cx, &doc.comments)?;
-    Ok(VtuMesh {
-        points,
-        triangles,
-        point_data,
-        cell_data,
-        metadata,
-    })
+    Ok(VtuMesh { points, triangles, point_data, cell_data, metadata })
 }
 
 /// Parsing context: the whole input (for line numbers) and the file name.
@@ -444,10 +360,7 @@ struct Ctx<'a> {
 impl<'a> Ctx<'a> {
     fn line(&self, offset: usize) -> usize {
         let end = offset.min(self.text.len());
-        1 + self.text.as_bytes()[..end]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
+        1 + self.text.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count()
     }
 
     fn err_at(&self, offset: usize, msg: impl fmt::Display) -> VtuError {
@@ -488,10 +401,7 @@ struct Element<'a> {
 
 impl<'a> Element<'a> {
     fn attr(&self, name: &str) -> Option<&str> {
-        self.attrs
-            .iter()
-            .find(|(k, _)| *k == name)
-            .map(|(_, v)| v.as_ref())
+        self.attrs.iter().find(|(k, _)| *k == name).map(|(_, v)| v.as_ref())
     }
 
     fn child(&self, name: &str) -> Option<&Element<'a>> {
@@ -532,35 +442,26 @@ fn parse_xml<'a>(cx: &Ctx<'a>) -> Result<Document<'a>, VtuError> {
         }
         let rest = &text[lt..];
         if rest.starts_with("<!--") {
-            let end = find_from(text, lt + 4, "-->").ok_or_else(|| {
-                cx.truncated(format!("unterminated comment (line {})", cx.line(lt)))
-            })?;
+            let end = find_from(text, lt + 4, "-->").ok_or_else(|| cx.truncated(format!("unterminated comment (line {})", cx.line(lt))))?;
             comments.push((lt, &text[lt + 4..end]));
             pos = end + 3;
         } else if rest.starts_with("<![CDATA[") {
-            let end = find_from(text, lt + 9, "]]>").ok_or_else(|| {
-                cx.truncated(format!("unterminated CDATA section (line {})", cx.line(lt)))
-            })?;
+            let end =
+                find_from(text, lt + 9, "]]>").ok_or_else(|| cx.truncated(format!("unterminated CDATA section (line {})", cx.line(lt))))?;
             add_text(cx, &mut stack, lt, &text[lt + 9..end])?;
             pos = end + 3;
         } else if rest.starts_with("<?") {
-            let end = find_from(text, lt + 2, "?>").ok_or_else(|| {
-                cx.truncated(format!(
-                    "unterminated processing instruction (line {})",
-                    cx.line(lt)
-                ))
-            })?;
+            let end = find_from(text, lt + 2, "?>")
+                .ok_or_else(|| cx.truncated(format!("unterminated processing instruction (line {})", cx.line(lt))))?;
             pos = end + 2;
         } else if rest.starts_with("<!") {
             // DOCTYPE or similar declaration: skipped.
-            let end = find_from(text, lt + 2, ">").ok_or_else(|| {
-                cx.truncated(format!("unterminated declaration (line {})", cx.line(lt)))
-            })?;
+            let end =
+                find_from(text, lt + 2, ">").ok_or_else(|| cx.truncated(format!("unterminated declaration (line {})", cx.line(lt))))?;
             pos = end + 1;
         } else if rest.starts_with("</") {
-            let end = find_from(text, lt + 2, ">").ok_or_else(|| {
-                cx.truncated(format!("unterminated closing tag (line {})", cx.line(lt)))
-            })?;
+            let end =
+                find_from(text, lt + 2, ">").ok_or_else(|| cx.truncated(format!("unterminated closing tag (line {})", cx.line(lt))))?;
             let name = text[lt + 2..end].trim();
             let Some(el) = stack.pop() else {
                 return Err(cx.err_at(lt, format!("unexpected closing tag </{}>", shorten(name))));
@@ -568,12 +469,7 @@ fn parse_xml<'a>(cx: &Ctx<'a>) -> Result<Document<'a>, VtuError> {
             if el.name != name {
                 return Err(cx.err_at(
                     lt,
-                    format!(
-                        "closing tag </{}> does not match <{}> opened at line {}",
-                        shorten(name),
-                        el.name,
-                        cx.line(el.offset)
-                    ),
+                    format!("closing tag </{}> does not match <{}> opened at line {}", shorten(name), el.name, cx.line(el.offset)),
                 ));
             }
             match stack.last_mut() {
@@ -600,36 +496,20 @@ fn parse_xml<'a>(cx: &Ctx<'a>) -> Result<Document<'a>, VtuError> {
     }
 
     if let Some(open) = stack.last() {
-        return Err(cx.truncated(format!(
-            "<{}> has no closing tag (opened at line {})",
-            open.name,
-            cx.line(open.offset)
-        )));
+        return Err(cx.truncated(format!("<{}> has no closing tag (opened at line {})", open.name, cx.line(open.offset))));
     }
-    let root = root
-        .ok_or_else(|| parse_error(cx.path, "no XML root element (empty or not a VTK XML file)"))?;
+    let root = root.ok_or_else(|| parse_error(cx.path, "no XML root element (empty or not a VTK XML file)"))?;
     Ok(Document { root, comments })
 }
 
 /// Append character data to the open element; outside the root only
 /// whitespace is allowed.
-fn add_text<'a>(
-    cx: &Ctx<'a>,
-    stack: &mut [Element<'a>],
-    offset: usize,
-    s: &'a str,
-) -> Result<(), VtuError> {
+fn add_text<'a>(cx: &Ctx<'a>, stack: &mut [Element<'a>], offset: usize, s: &'a str) -> Result<(), VtuError> {
     match stack.last_mut() {
         Some(el) => el.text.push(s),
         None if s.trim().is_empty() => {}
         None => {
-            return Err(cx.err_at(
-                offset,
-                format!(
-                    "unexpected text outside the root element: '{}'",
-                    shorten(s.trim())
-                ),
-            ));
+            return Err(cx.err_at(offset, format!("unexpected text outside the root element: '{}'", shorten(s.trim()))));
         }
     }
     Ok(())
@@ -656,20 +536,8 @@ fn parse_start_tag<'a>(cx: &Ctx<'a>, lt: usize) -> Result<(Element<'a>, bool, us
             cx.err_at(lt, "malformed XML: expected a tag name after '<'")
         });
     }
-    let truncated = || {
-        cx.truncated(format!(
-            "unterminated tag <{}> (line {})",
-            shorten(name),
-            cx.line(lt)
-        ))
-    };
-    let mut el = Element {
-        name,
-        attrs: Vec::new(),
-        children: Vec::new(),
-        text: Vec::new(),
-        offset: lt,
-    };
+    let truncated = || cx.truncated(format!("unterminated tag <{}> (line {})", shorten(name), cx.line(lt)));
+    let mut el = Element { name, attrs: Vec::new(), children: Vec::new(), text: Vec::new(), offset: lt };
     loop {
         while i < len && is_space(b[i]) {
             i += 1;
@@ -683,9 +551,7 @@ fn parse_start_tag<'a>(cx: &Ctx<'a>, lt: usize) -> Result<(Element<'a>, bool, us
                 return match b.get(i + 1) {
                     None => Err(truncated()),
                     Some(b'>') => Ok((el, true, i + 2)),
-                    Some(_) => {
-                        Err(cx.err_at(i, format!("malformed XML: unexpected '/' in <{name}>")))
-                    }
+                    Some(_) => Err(cx.err_at(i, format!("malformed XML: unexpected '/' in <{name}>"))),
                 };
             }
             _ => {
@@ -701,10 +567,7 @@ fn parse_start_tag<'a>(cx: &Ctx<'a>, lt: usize) -> Result<(Element<'a>, bool, us
                     return Err(truncated());
                 }
                 if attr.is_empty() || b[i] != b'=' {
-                    return Err(cx.err_at(
-                        start,
-                        format!("malformed XML: expected attribute=\"value\" in <{name}>"),
-                    ));
+                    return Err(cx.err_at(start, format!("malformed XML: expected attribute=\"value\" in <{name}>")));
                 }
                 i += 1;
                 while i < len && is_space(b[i]) {
@@ -715,20 +578,12 @@ fn parse_start_tag<'a>(cx: &Ctx<'a>, lt: usize) -> Result<(Element<'a>, bool, us
                 }
                 let quote = b[i];
                 if quote != b'"' && quote != b'\'' {
-                    return Err(cx.err_at(
-                        i,
-                        format!("malformed XML: value of {attr} in <{name}> is not quoted"),
-                    ));
+                    return Err(cx.err_at(i, format!("malformed XML: value of {attr} in <{name}> is not quoted")));
                 }
                 let value_start = i + 1;
-                let value_end = b[value_start..]
-                    .iter()
-                    .position(|&c| c == quote)
-                    .map(|p| value_start + p)
-                    .ok_or_else(truncated)?;
-                let value = unescape_attr(&text[value_start..value_end]).map_err(|m| {
-                    cx.err_at(value_start, format!("attribute {attr} in <{name}>: {m}"))
-                })?;
+                let value_end = b[value_start..].iter().position(|&c| c == quote).map(|p| value_start + p).ok_or_else(truncated)?;
+                let value = unescape_attr(&text[value_start..value_end])
+                    .map_err(|m| cx.err_at(value_start, format!("attribute {attr} in <{name}>: {m}")))?;
                 el.attrs.push((attr, value));
                 i = value_end + 1;
             }
@@ -740,10 +595,7 @@ fn parse_start_tag<'a>(cx: &Ctx<'a>, lt: usize) -> Result<(Element<'a>, bool, us
 /// (appended data may be raw binary that must not be tokenised).
 fn check_supported(cx: &Ctx<'_>, el: &Element<'_>) -> Result<(), VtuError> {
     if el.name == "AppendedData" {
-        return Err(cx.err_at(
-            el.offset,
-            "file has an <AppendedData> section; only format=\"ascii\" is supported",
-        ));
+        return Err(cx.err_at(el.offset, "file has an <AppendedData> section; only format=\"ascii\" is supported"));
     }
     if el.name == "DataArray"
         && let Some(format) = el.attr("format")
@@ -752,11 +604,7 @@ fn check_supported(cx: &Ctx<'_>, el: &Element<'_>) -> Result<(), VtuError> {
         let name = el.attr("Name").unwrap_or("(unnamed)");
         return Err(cx.err_at(
             el.offset,
-            format!(
-                "DataArray '{}' has format=\"{}\"; only format=\"ascii\" is supported",
-                shorten(name),
-                shorten(format)
-            ),
+            format!("DataArray '{}' has format=\"{}\"; only format=\"ascii\" is supported", shorten(name), shorten(format)),
         ));
     }
     Ok(())
@@ -777,10 +625,8 @@ fn unescape_attr(raw: &str) -> Result<Cow<'_, str>, String> {
                 rest = &rest[1..];
             }
             '&' => {
-                let semi = rest
-                    .find(';')
-                    .filter(|&p| p <= 12)
-                    .ok_or_else(|| format!("unterminated entity reference '{}'", shorten(rest)))?;
+                let semi =
+                    rest.find(';').filter(|&p| p <= 12).ok_or_else(|| format!("unterminated entity reference '{}'", shorten(rest)))?;
                 let entity = &rest[1..semi];
                 let ch = match entity {
                     "lt" => Some('<'),
@@ -811,48 +657,27 @@ fn unescape_attr(raw: &str) -> Result<Cow<'_, str>, String> {
 
 /// A required non-negative integer attribute of `<Piece>`.
 fn count_attr(cx: &Ctx<'_>, piece: &Element<'_>, name: &str) -> Result<usize, VtuError> {
-    let value = piece
-        .attr(name)
-        .ok_or_else(|| cx.err_at(piece.offset, format!("<Piece> has no {name} attribute")))?;
-    value.trim().parse().map_err(|_| {
-        cx.err_at(
-            piece.offset,
-            format!("<Piece> has invalid {name}=\"{}\"", shorten(value)),
-        )
-    })
+    let value = piece.attr(name).ok_or_else(|| cx.err_at(piece.offset, format!("<Piece> has no {name} attribute")))?;
+    value.trim().parse().map_err(|_| cx.err_at(piece.offset, format!("<Piece> has invalid {name}=\"{}\"", shorten(value))))
 }
 
 /// NumberOfComponents (at least 1), or `default` when absent.
-fn components(
-    cx: &Ctx<'_>,
-    el: &Element<'_>,
-    what: &str,
-    default: usize,
-) -> Result<usize, VtuError> {
+fn components(cx: &Ctx<'_>, el: &Element<'_>, what: &str, default: usize) -> Result<usize, VtuError> {
     match el.attr("NumberOfComponents") {
         None => Ok(default),
         Some(v) => match v.trim().parse::<usize>() {
             Ok(n) if n > 0 => Ok(n),
-            _ => Err(cx.err_at(
-                el.offset,
-                format!("{what} has invalid NumberOfComponents=\"{}\"", shorten(v)),
-            )),
+            _ => Err(cx.err_at(el.offset, format!("{what} has invalid NumberOfComponents=\"{}\"", shorten(v)))),
         },
     }
 }
 
 /// Check the DataArray `type` attribute (if present) against `allowed`.
-fn check_type(
-    cx: &Ctx<'_>,
-    el: &Element<'_>,
-    what: &str,
-    allowed: &[&[&str]],
-) -> Result<(), VtuError> {
+fn check_type(cx: &Ctx<'_>, el: &Element<'_>, what: &str, allowed: &[&[&str]]) -> Result<(), VtuError> {
     match el.attr("type") {
-        Some(t) if !allowed.iter().any(|set| set.contains(&t)) => Err(cx.err_at(
-            el.offset,
-            format!("{what} has unsupported type \"{}\"", shorten(t)),
-        )),
+        Some(t) if !allowed.iter().any(|set| set.contains(&t)) => {
+            Err(cx.err_at(el.offset, format!("{what} has unsupported type \"{}\"", shorten(t))))
+        }
         _ => Ok(()),
     }
 }
@@ -863,46 +688,24 @@ fn token_bound(el: &Element<'_>) -> usize {
     el.text.iter().map(|s| s.len()).sum::<usize>() / 2 + 1
 }
 
-fn f64_values(
-    cx: &Ctx<'_>,
-    el: &Element<'_>,
-    what: &str,
-    expected: usize,
-) -> Result<Vec<f64>, VtuError> {
+fn f64_values(cx: &Ctx<'_>, el: &Element<'_>, what: &str, expected: usize) -> Result<Vec<f64>, VtuError> {
     let mut out = Vec::with_capacity(expected.min(token_bound(el)));
     for seg in &el.text {
         for tok in seg.split_ascii_whitespace() {
-            let v = tok.parse::<f64>().map_err(|_| {
-                cx.err_at(
-                    cx.offset_of(tok),
-                    format!("{what}: invalid number '{}'", shorten(tok)),
-                )
-            })?;
+            let v = tok.parse::<f64>().map_err(|_| cx.err_at(cx.offset_of(tok), format!("{what}: invalid number '{}'", shorten(tok))))?;
             out.push(v);
         }
     }
     Ok(out)
 }
 
-fn int_values(
-    cx: &Ctx<'_>,
-    el: &Element<'_>,
-    what: &str,
-    expected: usize,
-) -> Result<Vec<usize>, VtuError> {
+fn int_values(cx: &Ctx<'_>, el: &Element<'_>, what: &str, expected: usize) -> Result<Vec<usize>, VtuError> {
     let mut out = Vec::with_capacity(expected.min(token_bound(el)));
     for seg in &el.text {
         for tok in seg.split_ascii_whitespace() {
             let v = tok.parse::<usize>().map_err(|_| {
-                let problem = if tok.parse::<i64>().is_ok() {
-                    "negative value"
-                } else {
-                    "invalid integer"
-                };
-                cx.err_at(
-                    cx.offset_of(tok),
-                    format!("{what}: {problem} '{}'", shorten(tok)),
-                )
+                let problem = if tok.parse::<i64>().is_ok() { "negative value" } else { "invalid integer" };
+                cx.err_at(cx.offset_of(tok), format!("{what}: {problem} '{}'", shorten(tok)))
             })?;
             out.push(v);
         }
@@ -910,45 +713,25 @@ fn int_values(
     Ok(out)
 }
 
-fn read_points(
-    cx: &Ctx<'_>,
-    piece: &Element<'_>,
-    n_points: usize,
-) -> Result<Vec<[f64; 3]>, VtuError> {
-    let points = piece
-        .child("Points")
-        .ok_or_else(|| cx.err_at(piece.offset, "<Piece> has no <Points> element"))?;
-    let arr = points
-        .child("DataArray")
-        .ok_or_else(|| cx.err_at(points.offset, "<Points> has no <DataArray>"))?;
+fn read_points(cx: &Ctx<'_>, piece: &Element<'_>, n_points: usize) -> Result<Vec<[f64; 3]>, VtuError> {
+    let points = piece.child("Points").ok_or_else(|| cx.err_at(piece.offset, "<Piece> has no <Points> element"))?;
+    let arr = points.child("DataArray").ok_or_else(|| cx.err_at(points.offset, "<Points> has no <DataArray>"))?;
     check_type(cx, arr, "Points", &[FLOAT_TYPES, INT_TYPES])?;
     let comps = components(cx, arr, "Points", 3)?;
     if comps != 3 {
-        return Err(cx.err_at(
-            arr.offset,
-            format!("Points has {comps} components, expected 3"),
-        ));
+        return Err(cx.err_at(arr.offset, format!("Points has {comps} components, expected 3")));
     }
-    let expected = n_points
-        .checked_mul(3)
-        .ok_or_else(|| cx.err_at(piece.offset, "NumberOfPoints is too large"))?;
+    let expected = n_points.checked_mul(3).ok_or_else(|| cx.err_at(piece.offset, "NumberOfPoints is too large"))?;
     let values = f64_values(cx, arr, "Points", expected)?;
     if values.len() != expected {
-        return Err(cx.err_at(
-            arr.offset,
-            format!(
-                "Points has {} values, expected {expected} (NumberOfPoints={n_points} x 3)",
-                values.len()
-            ),
-        ));
+        return Err(
+            cx.err_at(arr.offset, format!("Points has {} values, expected {expected} (NumberOfPoints={n_points} x 3)", values.len()))
+        );
     }
     let mut out = Vec::with_capacity(n_points);
     for (i, c) in values.chunks_exact(3).enumerate() {
         if let Some(bad) = c.iter().find(|v| !v.is_finite()) {
-            return Err(cx.err_at(
-                arr.offset,
-                format!("point {i} has a non-finite coordinate ({bad})"),
-            ));
+            return Err(cx.err_at(arr.offset, format!("point {i} has a non-finite coordinate ({bad})")));
         }
         out.push([c[0], c[1], c[2]]);
     }
@@ -981,12 +764,7 @@ fn cell_type_name(t: usize) -> &'static str {
     }
 }
 
-fn read_cells(
-    cx: &Ctx<'_>,
-    piece: &Element<'_>,
-    n_points: usize,
-    n_cells: usize,
-) -> Result<Vec<[usize; 3]>, VtuError> {
+fn read_cells(cx: &Ctx<'_>, piece: &Element<'_>, n_points: usize, n_cells: usize) -> Result<Vec<[usize; 3]>, VtuError> {
     let Some(cells) = piece.child("Cells") else {
         if n_cells == 0 {
             return Ok(Vec::new());
@@ -1009,34 +787,19 @@ fn read_cells(
     let types = int_values(cx, types_el, "types", n_cells)?;
 
     if types.len() != n_cells {
-        return Err(cx.err_at(
-            types_el.offset,
-            format!(
-                "'types' has {} values, expected {n_cells} (NumberOfCells)",
-                types.len()
-            ),
-        ));
+        return Err(cx.err_at(types_el.offset, format!("'types' has {} values, expected {n_cells} (NumberOfCells)", types.len())));
     }
     // Tolerate a leading 0 (offsets given as n+1 fence posts).
     if offsets.len() == n_cells + 1 && offsets.first() == Some(&0) {
         offsets.remove(0);
     }
     if offsets.len() != n_cells {
-        return Err(cx.err_at(
-            offsets_el.offset,
-            format!(
-                "'offsets' has {} values, expected {n_cells} (NumberOfCells)",
-                offsets.len()
-            ),
-        ));
+        return Err(cx.err_at(offsets_el.offset, format!("'offsets' has {} values, expected {n_cells} (NumberOfCells)", offsets.len())));
     }
     if let Some((i, &t)) = types.iter().enumerate().find(|&(_, &t)| t != VTK_TRIANGLE) {
         return Err(cx.err_at(
             types_el.offset,
-            format!(
-                "cell {i} has VTK cell type {t} ({}); only triangles (type {VTK_TRIANGLE}) are supported",
-                cell_type_name(t)
-            ),
+            format!("cell {i} has VTK cell type {t} ({}); only triangles (type {VTK_TRIANGLE}) are supported", cell_type_name(t)),
         ));
     }
 
@@ -1044,102 +807,57 @@ fn read_cells(
     let mut start = 0usize;
     for (i, &end) in offsets.iter().enumerate() {
         if end < start || end - start != 3 {
-            return Err(cx.err_at(
-                offsets_el.offset,
-                format!("cell {i}: offsets {start}..{end} do not describe 3 vertices"),
-            ));
+            return Err(cx.err_at(offsets_el.offset, format!("cell {i}: offsets {start}..{end} do not describe 3 vertices")));
         }
         let Some(ids) = conn.get(start..end) else {
-            return Err(cx.err_at(
-                conn_el.offset,
-                format!(
-                    "cell {i}: offset {end} exceeds connectivity length {}",
-                    conn.len()
-                ),
-            ));
+            return Err(cx.err_at(conn_el.offset, format!("cell {i}: offset {end} exceeds connectivity length {}", conn.len())));
         };
         if let Some(&v) = ids.iter().find(|&&v| v >= n_points) {
-            return Err(cx.err_at(
-                conn_el.offset,
-                format!("cell {i} references point {v}, but NumberOfPoints is {n_points}"),
-            ));
+            return Err(cx.err_at(conn_el.offset, format!("cell {i} references point {v}, but NumberOfPoints is {n_points}")));
         }
         triangles.push([ids[0], ids[1], ids[2]]);
         start = end;
     }
     if start != conn.len() {
-        return Err(cx.err_at(
-            conn_el.offset,
-            format!(
-                "'connectivity' has {} values, but offsets end at {start}",
-                conn.len()
-            ),
-        ));
+        return Err(cx.err_at(conn_el.offset, format!("'connectivity' has {} values, but offsets end at {start}", conn.len())));
     }
     Ok(triangles)
 }
 
 /// The DataArrays of a `<PointData>` or `<CellData>` section.
-fn read_data_arrays(
-    cx: &Ctx<'_>,
-    section: Option<&Element<'_>>,
-    kind: &str,
-    count: usize,
-    unit: &str,
-) -> Result<Vec<DataArray>, VtuError> {
+fn read_data_arrays(cx: &Ctx<'_>, section: Option<&Element<'_>>, kind: &str, count: usize, unit: &str) -> Result<Vec<DataArray>, VtuError> {
     let Some(section) = section else {
         return Ok(Vec::new());
     };
     let mut out = Vec::new();
     for arr in section.children_named("DataArray") {
-        let name = arr.attr("Name").ok_or_else(|| {
-            cx.err_at(
-                arr.offset,
-                format!("{kind} data array has no Name attribute"),
-            )
-        })?;
+        let name = arr.attr("Name").ok_or_else(|| cx.err_at(arr.offset, format!("{kind} data array has no Name attribute")))?;
         let what = format!("{kind} data '{}'", shorten(name));
         check_type(cx, arr, &what, &[FLOAT_TYPES, INT_TYPES])?;
         let comps = components(cx, arr, &what, 1)?;
-        let expected = count
-            .checked_mul(comps)
-            .ok_or_else(|| cx.err_at(arr.offset, format!("{what} is too large")))?;
+        let expected = count.checked_mul(comps).ok_or_else(|| cx.err_at(arr.offset, format!("{what} is too large")))?;
         let values = f64_values(cx, arr, &what, expected)?;
         if values.len() != expected {
             return Err(cx.err_at(
                 arr.offset,
-                format!(
-                    "{what} has {} values, expected {expected} ({count} {unit} x {comps} components)",
-                    values.len()
-                ),
+                format!("{what} has {} values, expected {expected} ({count} {unit} x {comps} components)", values.len()),
             ));
         }
-        out.push(DataArray {
-            name: name.to_string(),
-            components: comps,
-            values,
-        });
+        out.push(DataArray { name: name.to_string(), components: comps, values });
     }
     Ok(out)
 }
 
 /// Metadata from `<!-- ridgesim:key=value -->` comments, in file order.
-fn read_metadata(
-    cx: &Ctx<'_>,
-    comments: &[(usize, &str)],
-) -> Result<Vec<(String, String)>, VtuError> {
+fn read_metadata(cx: &Ctx<'_>, comments: &[(usize, &str)]) -> Result<Vec<(String, String)>, VtuError> {
     let mut out = Vec::new();
     for &(offset, body) in comments {
         let body = body.trim_matches(|c: char| c.is_ascii_whitespace());
         let Some(entry) = body.strip_prefix(META_PREFIX) else {
             continue;
         };
-        let (key, value) = entry.split_once('=').ok_or_else(|| {
-            cx.err_at(
-                offset,
-                "malformed metadata comment (expected 'ridgesim:key=value')",
-            )
-        })?;
+        let (key, value) =
+            entry.split_once('=').ok_or_else(|| cx.err_at(offset, "malformed metadata comment (expected 'ridgesim:key=value')"))?;
         let key = unescape_meta(key).map_err(|m| cx.err_at(offset, m))?;
         let value = unescape_meta(value).map_err(|m| cx.err_at(offset, m))?;
         out.push((key, value));

@@ -24,39 +24,24 @@ pub struct CgSettings {
 
 impl Default for CgSettings {
     fn default() -> Self {
-        CgSettings {
-            restart_every: 0,
-            line_search: WolfeSettings::cg(),
-        }
+        CgSettings { restart_every: 0, line_search: WolfeSettings::cg() }
     }
 }
 
 /// Minimise from q0 with the default [`CgSettings`].
-pub fn minimize(
-    model: &Model,
-    q0: &[f64],
-    settings: &SolveSettings,
-) -> Result<Minimized, MinimizeError> {
+pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
     minimize_with(model, q0, settings, &CgSettings::default())
 }
 
 /// Minimise from q0.
-pub fn minimize_with(
-    model: &Model,
-    q0: &[f64],
-    settings: &SolveSettings,
-    cg: &CgSettings,
-) -> Result<Minimized, MinimizeError> {
+pub fn minimize_with(model: &Model, q0: &[f64], settings: &SolveSettings, cg: &CgSettings) -> Result<Minimized, MinimizeError> {
     let start = Instant::now();
     let n = model.n_dofs();
     let mut q = q0.to_vec();
     let mut g = vec![0.0; n];
     let mut e = model.energy_gradient(&q, &mut g);
     if !e.total.is_finite() {
-        return Err(MinimizeError::NonFinite {
-            iteration: 0,
-            energies: e,
-        });
+        return Err(MinimizeError::NonFinite { iteration: 0, energies: e });
     }
     let mut d: Vec<f64> = g.iter().map(|x| -x).collect();
     let mut ws = Workspace::new(n);
@@ -71,39 +56,18 @@ pub fn minimize_with(
     let mut since_restart = 0usize;
     for iteration in 0..settings.max_iterations {
         if gn < settings.tolerance {
-            return Ok(outcome(
-                q,
-                e,
-                gn,
-                iteration,
-                last_change,
-                StopReason::Converged,
-                start,
-                history,
-            ));
+            return Ok(outcome(q, e, gn, iteration, last_change, StopReason::Converged, start, history));
         }
         if out_of_time(start, settings.time_limit) {
             return Err(MinimizeError::MaxIterations {
                 iterations: iteration,
                 gradient_norm: gn,
-                state: Box::new(outcome(
-                    q,
-                    e,
-                    gn,
-                    iteration,
-                    last_change,
-                    StopReason::NotConverged,
-                    start,
-                    history,
-                )),
+                state: Box::new(outcome(q, e, gn, iteration, last_change, StopReason::NotConverged, start, history)),
             });
         }
         if settings.progress && iteration % 100 == 0 {
             let alpha = history.last().map_or(0.0, |r: &IterationRecord| r.step);
-            eprintln!(
-                "  cg {iteration:7}  E = {:.12e}  |g| = {gn:.3e}  α = {alpha:.2e}  evaluations {evaluations}",
-                e.total
-            );
+            eprintln!("  cg {iteration:7}  E = {:.12e}  |g| = {gn:.3e}  α = {alpha:.2e}  evaluations {evaluations}", e.total);
         }
         let mut slope = dot(&g, &d);
         let mut steepest = since_restart == 0;
@@ -115,16 +79,7 @@ pub fn minimize_with(
         let mut alpha0 = (alpha_prev * slope_prev / slope).min(1e3 * alpha_prev);
         // A failed search along a conjugate direction is retried once along −g.
         let step = loop {
-            let r = linesearch::search(
-                |x, grad| model.energy_gradient(x, grad),
-                &q,
-                e.total,
-                &d,
-                slope,
-                alpha0,
-                &cg.line_search,
-                &mut ws,
-            );
+            let r = linesearch::search(|x, grad| model.energy_gradient(x, grad), &q, e.total, &d, slope, alpha0, &cg.line_search, &mut ws);
             match r {
                 Ok(s) => {
                     evaluations += s.evaluations;
@@ -146,16 +101,7 @@ pub fn minimize_with(
             return Err(MinimizeError::LineSearch {
                 iteration,
                 gradient_norm: gn,
-                state: Box::new(outcome(
-                    q,
-                    e,
-                    gn,
-                    iteration,
-                    last_change,
-                    StopReason::NotConverged,
-                    start,
-                    history,
-                )),
+                state: Box::new(outcome(q, e, gn, iteration, last_change, StopReason::NotConverged, start, history)),
             });
         };
         // β (Polak–Ribière+) from the new gradient (in ws.g) and the old one (in g).
@@ -169,14 +115,7 @@ pub fn minimize_with(
         gn = gg.sqrt();
         alpha_prev = step.alpha;
         slope_prev = slope;
-        history.push(IterationRecord {
-            iteration,
-            energy: e.total,
-            gradient_norm: gn,
-            step: step.alpha,
-            shift: 0.0,
-            exact: false,
-        });
+        history.push(IterationRecord { iteration, energy: e.total, gradient_norm: gn, step: step.alpha, shift: 0.0, exact: false });
         since_restart += 1;
         let restart = beta == 0.0 || (cg.restart_every > 0 && since_restart >= cg.restart_every);
         if restart {
@@ -188,29 +127,11 @@ pub fn minimize_with(
     }
     let iterations = settings.max_iterations;
     if gn < settings.tolerance {
-        return Ok(outcome(
-            q,
-            e,
-            gn,
-            iterations,
-            last_change,
-            StopReason::Converged,
-            start,
-            history,
-        ));
+        return Ok(outcome(q, e, gn, iterations, last_change, StopReason::Converged, start, history));
     }
     Err(MinimizeError::MaxIterations {
         iterations,
         gradient_norm: gn,
-        state: Box::new(outcome(
-            q,
-            e,
-            gn,
-            iterations,
-            last_change,
-            StopReason::NotConverged,
-            start,
-            history,
-        )),
+        state: Box::new(outcome(q, e, gn, iterations, last_change, StopReason::NotConverged, start, history)),
     })
 }

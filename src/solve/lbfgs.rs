@@ -22,29 +22,13 @@ pub struct LbfgsSettings {
 
 impl Default for LbfgsSettings {
     fn default() -> Self {
-        LbfgsSettings {
-            memory: 10,
-            line_search: WolfeSettings::lbfgs(),
-        }
+        LbfgsSettings { memory: 10, line_search: WolfeSettings::lbfgs() }
     }
 }
 
 /// Minimise from q0 keeping `memory` pairs (10 is the usual choice).
-pub fn minimize(
-    model: &Model,
-    q0: &[f64],
-    settings: &SolveSettings,
-    memory: usize,
-) -> Result<Minimized, MinimizeError> {
-    minimize_with(
-        model,
-        q0,
-        settings,
-        &LbfgsSettings {
-            memory,
-            ..Default::default()
-        },
-    )
+pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, memory: usize) -> Result<Minimized, MinimizeError> {
+    minimize_with(model, q0, settings, &LbfgsSettings { memory, ..Default::default() })
 }
 
 /// The (s, y) pairs in a ring buffer, newest at `(head + count − 1) % m`.
@@ -63,17 +47,7 @@ struct Memory {
 
 impl Memory {
     fn new(n: usize, m: usize, gamma: f64) -> Memory {
-        Memory {
-            n,
-            m,
-            s: vec![0.0; n * m],
-            y: vec![0.0; n * m],
-            rho: vec![0.0; m],
-            alpha: vec![0.0; m],
-            head: 0,
-            count: 0,
-            gamma,
-        }
+        Memory { n, m, s: vec![0.0; n * m], y: vec![0.0; n * m], rho: vec![0.0; m], alpha: vec![0.0; m], head: 0, count: 0, gamma }
     }
 
     fn slot(&self, k: usize) -> usize {
@@ -85,16 +59,9 @@ impl Memory {
         if self.m == 0 {
             return false;
         }
-        let slot = if self.count < self.m {
-            self.slot(self.count)
-        } else {
-            self.head
-        };
+        let slot = if self.count < self.m { self.slot(self.count) } else { self.head };
         let n = self.n;
-        let (s, y) = (
-            &mut self.s[slot * n..(slot + 1) * n],
-            &mut self.y[slot * n..(slot + 1) * n],
-        );
+        let (s, y) = (&mut self.s[slot * n..(slot + 1) * n], &mut self.y[slot * n..(slot + 1) * n]);
         let (mut sy, mut yy) = (0.0, 0.0);
         for i in 0..n {
             s[i] = q1[i] - q0[i];
@@ -123,18 +90,14 @@ impl Memory {
             let j = self.slot(k);
             let a = self.rho[j] * dot(&self.s[j * n..(j + 1) * n], d);
             self.alpha[j] = a;
-            d.iter_mut()
-                .zip(&self.y[j * n..(j + 1) * n])
-                .for_each(|(d, y)| *d -= a * y);
+            d.iter_mut().zip(&self.y[j * n..(j + 1) * n]).for_each(|(d, y)| *d -= a * y);
         }
         d.iter_mut().for_each(|d| *d *= self.gamma);
         for k in 0..self.count {
             let j = self.slot(k);
             let b = self.rho[j] * dot(&self.y[j * n..(j + 1) * n], d);
             let c = self.alpha[j] - b;
-            d.iter_mut()
-                .zip(&self.s[j * n..(j + 1) * n])
-                .for_each(|(d, s)| *d += c * s);
+            d.iter_mut().zip(&self.s[j * n..(j + 1) * n]).for_each(|(d, s)| *d += c * s);
         }
     }
 
@@ -145,22 +108,14 @@ impl Memory {
 }
 
 /// Minimise from q0.
-pub fn minimize_with(
-    model: &Model,
-    q0: &[f64],
-    settings: &SolveSettings,
-    lbfgs: &LbfgsSettings,
-) -> Result<Minimized, MinimizeError> {
+pub fn minimize_with(model: &Model, q0: &[f64], settings: &SolveSettings, lbfgs: &LbfgsSettings) -> Result<Minimized, MinimizeError> {
     let start = Instant::now();
     let n = model.n_dofs();
     let mut q = q0.to_vec();
     let mut g = vec![0.0; n];
     let mut e = model.energy_gradient(&q, &mut g);
     if !e.total.is_finite() {
-        return Err(MinimizeError::NonFinite {
-            iteration: 0,
-            energies: e,
-        });
+        return Err(MinimizeError::NonFinite { iteration: 0, energies: e });
     }
     let mut gn = dot(&g, &g).sqrt();
     // Before any pair is stored, H = γI with γ a step of 1e-2 in the largest coordinate.
@@ -173,31 +128,13 @@ pub fn minimize_with(
     let mut evaluations = 1usize;
     for iteration in 0..settings.max_iterations {
         if gn < settings.tolerance {
-            return Ok(outcome(
-                q,
-                e,
-                gn,
-                iteration,
-                last_change,
-                StopReason::Converged,
-                start,
-                history,
-            ));
+            return Ok(outcome(q, e, gn, iteration, last_change, StopReason::Converged, start, history));
         }
         if out_of_time(start, settings.time_limit) {
             return Err(MinimizeError::MaxIterations {
                 iterations: iteration,
                 gradient_norm: gn,
-                state: Box::new(outcome(
-                    q,
-                    e,
-                    gn,
-                    iteration,
-                    last_change,
-                    StopReason::NotConverged,
-                    start,
-                    history,
-                )),
+                state: Box::new(outcome(q, e, gn, iteration, last_change, StopReason::NotConverged, start, history)),
             });
         }
         if settings.progress && iteration % 100 == 0 {
@@ -216,16 +153,7 @@ pub fn minimize_with(
             }
             let fresh = memory.count == 0;
             let r = if slope < 0.0 {
-                linesearch::search(
-                    |x, grad| model.energy_gradient(x, grad),
-                    &q,
-                    e.total,
-                    &d,
-                    slope,
-                    1.0,
-                    &lbfgs.line_search,
-                    &mut ws,
-                )
+                linesearch::search(|x, grad| model.energy_gradient(x, grad), &q, e.total, &d, slope, 1.0, &lbfgs.line_search, &mut ws)
             } else {
                 Err(linesearch::Failed { evaluations: 0 })
             };
@@ -247,16 +175,7 @@ pub fn minimize_with(
             return Err(MinimizeError::LineSearch {
                 iteration,
                 gradient_norm: gn,
-                state: Box::new(outcome(
-                    q,
-                    e,
-                    gn,
-                    iteration,
-                    last_change,
-                    StopReason::NotConverged,
-                    start,
-                    history,
-                )),
+                state: Box::new(outcome(q, e, gn, iteration, last_change, StopReason::NotConverged, start, history)),
             });
         };
         memory.push(&q, &ws.q, &g, &ws.g);
@@ -265,40 +184,15 @@ pub fn minimize_with(
         last_change = step.energies.total - e.total;
         e = step.energies;
         gn = dot(&g, &g).sqrt();
-        history.push(IterationRecord {
-            iteration,
-            energy: e.total,
-            gradient_norm: gn,
-            step: step.alpha,
-            shift: 0.0,
-            exact: false,
-        });
+        history.push(IterationRecord { iteration, energy: e.total, gradient_norm: gn, step: step.alpha, shift: 0.0, exact: false });
     }
     let iterations = settings.max_iterations;
     if gn < settings.tolerance {
-        return Ok(outcome(
-            q,
-            e,
-            gn,
-            iterations,
-            last_change,
-            StopReason::Converged,
-            start,
-            history,
-        ));
+        return Ok(outcome(q, e, gn, iterations, last_change, StopReason::Converged, start, history));
     }
     Err(MinimizeError::MaxIterations {
         iterations,
         gradient_norm: gn,
-        state: Box::new(outcome(
-            q,
-            e,
-            gn,
-            iterations,
-            last_change,
-            StopReason::NotConverged,
-            start,
-            history,
-        )),
+        state: Box::new(outcome(q, e, gn, iterations, last_change, StopReason::NotConverged, start, history)),
     })
 }

@@ -35,8 +35,8 @@ use core::fmt;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::{LdltParams, LdltRegularization};
 use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
-    factorize_symbolic_cholesky, supernodal::SupernodalLdltRef,
+    CholeskySymbolicParams, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering, factorize_symbolic_cholesky,
+    supernodal::SupernodalLdltRef,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side, Spec};
@@ -110,9 +110,7 @@ impl fmt::Debug for SparseLdlt {
 
 fn scratch_req(symbolic: &SymbolicCholesky<usize>, par: Par) -> StackReq {
     let params: Spec<LdltParams, f64> = Default::default();
-    symbolic
-        .factorize_numeric_ldlt_scratch::<f64>(par, params)
-        .or(symbolic.solve_in_place_scratch::<f64>(1, par))
+    symbolic.factorize_numeric_ldlt_scratch::<f64>(par, params).or(symbolic.solve_in_place_scratch::<f64>(1, par))
 }
 
 impl SparseLdlt {
@@ -129,17 +127,10 @@ impl SparseLdlt {
     /// As [`analyse`](Self::analyse), with explicit faer symbolic parameters (e.g.
     /// `supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL` /
     /// `FORCE_SUPERNODAL` to force a variant).
-    pub fn analyse_with_params(
-        pattern: SymbolicSparseColMatRef<'_, usize>,
-        params: CholeskySymbolicParams<'_>,
-    ) -> Result<Self, LdltError> {
+    pub fn analyse_with_params(pattern: SymbolicSparseColMatRef<'_, usize>, params: CholeskySymbolicParams<'_>) -> Result<Self, LdltError> {
         let n = pattern.nrows();
         if pattern.ncols() != n {
-            return Err(LdltError::Symbolic(format!(
-                "matrix must be square, got {}x{}",
-                n,
-                pattern.ncols()
-            )));
+            return Err(LdltError::Symbolic(format!("matrix must be square, got {}x{}", n, pattern.ncols())));
         }
 
         // Compact copy of the pattern + validation + diagonal positions.
@@ -153,14 +144,10 @@ impl SparseLdlt {
             let mut diag = None;
             for (k, &i) in rows.iter().enumerate() {
                 if i >= n {
-                    return Err(LdltError::Symbolic(format!(
-                        "row index {i} out of bounds in column {j} (n = {n})"
-                    )));
+                    return Err(LdltError::Symbolic(format!("row index {i} out of bounds in column {j} (n = {n})")));
                 }
                 if k > 0 && rows[k - 1] >= i {
-                    return Err(LdltError::Symbolic(format!(
-                        "row indices of column {j} are not strictly increasing"
-                    )));
+                    return Err(LdltError::Symbolic(format!("row indices of column {j} are not strictly increasing")));
                 }
                 if i == j {
                     diag = Some(row_idx.len());
@@ -170,39 +157,22 @@ impl SparseLdlt {
             match diag {
                 Some(p) => diag_pos.push(p),
                 None => {
-                    return Err(LdltError::Symbolic(format!(
-                        "diagonal entry missing in column {j}"
-                    )));
+                    return Err(LdltError::Symbolic(format!("diagonal entry missing in column {j}")));
                 }
             }
             col_ptr.push(row_idx.len());
         }
         let pattern_owned = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
 
-        let symbolic = factorize_symbolic_cholesky(
-            pattern_owned.as_ref(),
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            params,
-        )
-        .map_err(|e| LdltError::Symbolic(format!("{e:?}")))?;
+        let symbolic = factorize_symbolic_cholesky(pattern_owned.as_ref(), Side::Lower, SymmetricOrdering::Amd, params)
+            .map_err(|e| LdltError::Symbolic(format!("{e:?}")))?;
 
         let scratch_par = Par::Seq;
         let mem = MemBuffer::try_new(scratch_req(&symbolic, scratch_par))
             .map_err(|_| LdltError::Symbolic("out of memory allocating scratch".into()))?;
         let l_values = vec![0.0; symbolic.len_val()];
 
-        Ok(Self {
-            n,
-            symbolic,
-            pattern: pattern_owned,
-            diag_pos,
-            values: vec![0.0; nnz],
-            l_values,
-            mem,
-            scratch_par,
-            factorized: false,
-        })
+        Ok(Self { n, symbolic, pattern: pattern_owned, diag_pos, values: vec![0.0; nnz], l_values, mem, scratch_par, factorized: false })
     }
 
     /// Numeric LDLᵀ of A + shift·I (A with the analysed pattern). Must not allocate per call
@@ -215,20 +185,11 @@ impl SparseLdlt {
     /// After an error the previous factorization is invalidated (`solve_in_place` panics
     /// until a factorization succeeds). A pattern different from the analysed one gives
     /// `Err(LdltError::Symbolic)`.
-    pub fn factorize(
-        &mut self,
-        a: SparseColMatRef<'_, usize, f64>,
-        shift: f64,
-        par: Par,
-    ) -> Result<Inertia, LdltError> {
+    pub fn factorize(&mut self, a: SparseColMatRef<'_, usize, f64>, shift: f64, par: Par) -> Result<Inertia, LdltError> {
         self.factorized = false;
         let n = self.n;
         if a.nrows() != n || a.ncols() != n {
-            return Err(LdltError::Symbolic(format!(
-                "matrix is {}x{}, analysed pattern is {n}x{n}",
-                a.nrows(),
-                a.ncols()
-            )));
+            return Err(LdltError::Symbolic(format!("matrix is {}x{}, analysed pattern is {n}x{n}", a.nrows(), a.ncols())));
         }
         if !shift.is_finite() {
             return Err(LdltError::Breakdown(format!("non-finite shift {shift}")));
@@ -241,9 +202,7 @@ impl SparseLdlt {
             let rows = self.pattern.row_idx();
             for j in 0..n {
                 if a_sym.row_idx_of_col_raw(j) != &rows[ptr[j]..ptr[j + 1]] {
-                    return Err(LdltError::Symbolic(format!(
-                        "pattern of column {j} differs from the analysed pattern"
-                    )));
+                    return Err(LdltError::Symbolic(format!("pattern of column {j} differs from the analysed pattern")));
                 }
             }
         }
@@ -262,11 +221,7 @@ impl SparseLdlt {
         }
         if n == 0 {
             self.factorized = true;
-            return Ok(Inertia {
-                negative: 0,
-                zero: 0,
-                positive: 0,
-            });
+            return Ok(Inertia { negative: 0, zero: 0, positive: 0 });
         }
 
         self.ensure_scratch(par);
@@ -274,15 +229,7 @@ impl SparseLdlt {
         let stack = MemStack::new(&mut self.mem);
         let params: Spec<LdltParams, f64> = Default::default();
         self.symbolic
-            .factorize_numeric_ldlt::<f64>(
-                &mut self.l_values,
-                a_shifted,
-                Side::Lower,
-                LdltRegularization::default(),
-                par,
-                stack,
-                params,
-            )
+            .factorize_numeric_ldlt::<f64>(&mut self.l_values, a_shifted, Side::Lower, LdltRegularization::default(), par, stack, params)
             .map_err(|e| {
                 LdltError::Breakdown(match e {
                     faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } => {
@@ -301,15 +248,8 @@ impl SparseLdlt {
     /// # Panics
     /// If `rhs.len() != self.n()` or if there is no successful factorization.
     pub fn solve_in_place(&mut self, rhs: &mut [f64], par: Par) {
-        assert_eq!(
-            rhs.len(),
-            self.n,
-            "rhs length does not match the matrix size"
-        );
-        assert!(
-            self.factorized,
-            "SparseLdlt::solve_in_place called without a successful factorize"
-        );
+        assert_eq!(rhs.len(), self.n, "rhs length does not match the matrix size");
+        assert!(self.factorized, "SparseLdlt::solve_in_place called without a successful factorize");
         if self.n == 0 {
             return;
         }
@@ -317,12 +257,7 @@ impl SparseLdlt {
         let n = self.n;
         let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
         let stack = MemStack::new(&mut self.mem);
-        LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
-            Conj::No,
-            rhs,
-            par,
-            stack,
-        );
+        LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(Conj::No, rhs, par, stack);
     }
 
     pub fn n(&self) -> usize {
@@ -350,16 +285,10 @@ impl SparseLdlt {
 
     /// Count pivot signs of D in the current factor values.
     fn read_inertia(&self) -> Result<Inertia, LdltError> {
-        let mut inertia = Inertia {
-            negative: 0,
-            zero: 0,
-            positive: 0,
-        };
+        let mut inertia = Inertia { negative: 0, zero: 0, positive: 0 };
         let mut count = |d: f64, idx: usize| -> Result<(), LdltError> {
             if !d.is_finite() {
-                return Err(LdltError::Breakdown(format!(
-                    "non-finite pivot {d} at (permuted) index {idx}"
-                )));
+                return Err(LdltError::Breakdown(format!("non-finite pivot {d} at (permuted) index {idx}")));
             }
             if d > 0.0 {
                 inertia.positive += 1;
@@ -391,17 +320,10 @@ impl SparseLdlt {
                 }
             }
         }
-        debug_assert_eq!(
-            inertia.negative + inertia.zero + inertia.positive,
-            self.n,
-            "pivot count mismatch"
-        );
+        debug_assert_eq!(inertia.negative + inertia.zero + inertia.positive, self.n, "pivot count mismatch");
         if inertia.zero > 0 {
             // faer rejects exact zero pivots itself; keep the documented contract anyway.
-            return Err(LdltError::Breakdown(format!(
-                "{} zero pivot(s) in D",
-                inertia.zero
-            )));
+            return Err(LdltError::Breakdown(format!("{} zero pivot(s) in D", inertia.zero)));
         }
         Ok(inertia)
     }

@@ -34,19 +34,11 @@ pub struct WolfeSettings {
 impl WolfeSettings {
     /// The constants for nonlinear CG (c₂ = 0.1: CG needs a fairly exact line minimum).
     pub fn cg() -> Self {
-        WolfeSettings {
-            c1: 1e-4,
-            c2: 0.1,
-            max_evaluations: 40,
-            roundoff: 1e-12,
-        }
+        WolfeSettings { c1: 1e-4, c2: 0.1, max_evaluations: 40, roundoff: 1e-12 }
     }
     /// The constants for L-BFGS (c₂ = 0.9: the unit step is usually accepted at once).
     pub fn lbfgs() -> Self {
-        WolfeSettings {
-            c2: 0.9,
-            ..Self::cg()
-        }
+        WolfeSettings { c2: 0.9, ..Self::cg() }
     }
 }
 
@@ -61,12 +53,7 @@ pub struct Workspace {
 
 impl Workspace {
     pub fn new(n: usize) -> Workspace {
-        Workspace {
-            q: vec![0.0; n],
-            g: vec![0.0; n],
-            q_lo: vec![0.0; n],
-            g_lo: vec![0.0; n],
-        }
+        Workspace { q: vec![0.0; n], g: vec![0.0; n], q_lo: vec![0.0; n], g_lo: vec![0.0; n] }
     }
 }
 
@@ -116,12 +103,7 @@ where
     debug_assert!(slope0 < 0.0 && alpha0 > 0.0);
     let eps_f = s.roundoff * f0.abs();
     let curvature = s.c2 * slope0.abs();
-    let mut lo = Point {
-        alpha: 0.0,
-        f: f0,
-        df: slope0,
-        finite: true,
-    };
+    let mut lo = Point { alpha: 0.0, f: f0, df: slope0, finite: true };
     let mut lo_energies: Option<Energies> = None;
     let mut prev_lo = lo;
     let mut hi: Option<Point> = None;
@@ -137,31 +119,15 @@ where
         evaluations += 1;
         let (f, df) = (e.total, dot(&ws.g, d));
         if !(f.is_finite() && df.is_finite()) {
-            hi = Some(Point {
-                alpha,
-                f: f64::NAN,
-                df: f64::NAN,
-                finite: false,
-            });
+            hi = Some(Point { alpha, f: f64::NAN, df: f64::NAN, finite: false });
         } else {
             let armijo = f <= f0 + s.c1 * alpha * slope0;
             let approximate = f <= f0 + eps_f && df <= (2.0 * s.c1 - 1.0) * slope0;
-            let p = Point {
-                alpha,
-                f,
-                df,
-                finite: true,
-            };
+            let p = Point { alpha, f, df, finite: true };
             if !(armijo || approximate) || f > lo.f + eps_f {
                 hi = Some(p);
             } else if df.abs() <= curvature {
-                return Ok(Accepted {
-                    alpha,
-                    energies: e,
-                    slope: df,
-                    evaluations,
-                    wolfe: true,
-                });
+                return Ok(Accepted { alpha, energies: e, slope: df, evaluations, wolfe: true });
             } else {
                 match hi {
                     Some(h) if df * (h.alpha - alpha) >= 0.0 => hi = Some(lo),
@@ -195,16 +161,8 @@ where
             // Still descending steeply at lo: extrapolate (secant on φ', at least doubling).
             None => {
                 let a = lo.alpha;
-                let t = if lo.df > prev_lo.df {
-                    a - lo.df * (a - prev_lo.alpha) / (lo.df - prev_lo.df)
-                } else {
-                    f64::INFINITY
-                };
-                if t.is_nan() {
-                    4.0 * a
-                } else {
-                    t.clamp(2.0 * a, 10.0 * a)
-                }
+                let t = if lo.df > prev_lo.df { a - lo.df * (a - prev_lo.alpha) / (lo.df - prev_lo.df) } else { f64::INFINITY };
+                if t.is_nan() { 4.0 * a } else { t.clamp(2.0 * a, 10.0 * a) }
             }
         };
     }
@@ -212,13 +170,7 @@ where
         Some(energies) => {
             std::mem::swap(&mut ws.q, &mut ws.q_lo);
             std::mem::swap(&mut ws.g, &mut ws.g_lo);
-            Ok(Accepted {
-                alpha: lo.alpha,
-                energies,
-                slope: lo.df,
-                evaluations,
-                wolfe: false,
-            })
+            Ok(Accepted { alpha: lo.alpha, energies, slope: lo.df, evaluations, wolfe: false })
         }
         None => Err(Failed { evaluations }),
     }

@@ -98,9 +98,20 @@ pub struct Minimized {
 #[derive(Debug)]
 pub enum MinimizeError {
     /// The energy is NaN or infinite at the state reached at this iteration.
-    NonFinite { iteration: usize, energies: Energies },
-    MaxIterations { iterations: usize, gradient_norm: f64, state: Box<Minimized> },
-    LineSearch { iteration: usize, gradient_norm: f64, state: Box<Minimized> },
+    NonFinite {
+        iteration: usize,
+        energies: Energies,
+    },
+    MaxIterations {
+        iterations: usize,
+        gradient_norm: f64,
+        state: Box<Minimized>,
+    },
+    LineSearch {
+        iteration: usize,
+        gradient_norm: f64,
+        state: Box<Minimized>,
+    },
     Linear(String),
 }
 

@@ -113,7 +113,8 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
     for iteration in 0..settings.max_iterations {
         let gn = norm(&g);
         if settings.progress {
-            let (last, alpha) = history.last().map_or(("start", 0.0), |r: &IterationRecord| (if r.exact { "exact" } else { "projected" }, r.step));
+            let (last, alpha) =
+                history.last().map_or(("start", 0.0), |r: &IterationRecord| (if r.exact { "exact" } else { "projected" }, r.step));
             eprintln!(
                 "  newton {iteration:4}  E = {:.12e}  |g| = {gn:.3e}  last step {last} α = {alpha:.2e}  shift {shift:.1e}  [assembly {:.2} s, factor {:.2} s, line search {:.2} s]",
                 e.total, clock[0], clock[1], clock[2]
@@ -248,7 +249,11 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
             alpha *= 0.5;
         }
         let Some(et) = accepted else {
-            return Err(MinimizeError::LineSearch { iteration, gradient_norm: gn, state: Box::new(partial(q, e, gn, iteration, start, history)) });
+            return Err(MinimizeError::LineSearch {
+                iteration,
+                gradient_norm: gn,
+                state: Box::new(partial(q, e, gn, iteration, start, history)),
+            });
         };
         clock[2] += t_search.elapsed().as_secs_f64();
         last_change = et.total - e.total;
@@ -263,7 +268,11 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
         }
     }
     let gn = norm(&g);
-    Err(MinimizeError::MaxIterations { iterations: settings.max_iterations, gradient_norm: gn, state: Box::new(partial(q, e, gn, settings.max_iterations, start, history)) })
+    Err(MinimizeError::MaxIterations {
+        iterations: settings.max_iterations,
+        gradient_norm: gn,
+        state: Box::new(partial(q, e, gn, settings.max_iterations, start, history)),
+    })
 }
 
 fn partial(q: Vec<f64>, e: Energies, gn: f64, iterations: usize, start: Instant, history: Vec<IterationRecord>) -> Minimized {
