@@ -2,7 +2,7 @@
 //! displacement, per-triangle fields.
 
 use crate::config::Ridge;
-use crate::vec3::{Vec3, dot, norm, sub};
+use crate::vec3::{Vec3, cross, dot, norm, sub};
 
 /// Scalar observables of a ridge state.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -159,6 +159,19 @@ impl RidgeProfile {
     }
 
     /// CSV text of the ridge-line profile.
+    /// Longitudinal strain and transverse curvature near the ridge midpoint: the mean over the
+    /// two segments on either side of the midpoint pair (which carry the mesh dimple).
+    pub fn near_midpoint(&self) -> (f64, f64) {
+        let mid = self.s.len() / 2;
+        if mid < 2 || mid + 1 >= self.s.len() {
+            return (f64::NAN, f64::NAN);
+        }
+        let idx = [mid - 2, mid + 1];
+        let e = idx.iter().map(|&i| self.strain[i]).sum::<f64>() / 2.0;
+        let c = idx.iter().map(|&i| self.curvature[i].abs()).sum::<f64>() / 2.0;
+        (e, c)
+    }
+
     pub fn ridge_csv(&self) -> String {
         let mut out = String::from("s,strain_ss,curvature_perp,curvature_ss,ratio_over_h\n");
         for i in 0..self.s.len() {
@@ -175,4 +188,37 @@ impl RidgeProfile {
         }
         out
     }
+}
+
+/// Least-squares plane through points: (centroid, unit normal).
+fn fit_plane(points: &[Vec3]) -> (Vec3, Vec3) {
+    let n = points.len().max(1) as f64;
+    let c = points.iter().fold([0.0; 3], |a, p| crate::vec3::add(a, *p));
+    let c = crate::vec3::scale(1.0 / n, c);
+    let cov = faer::Mat::<f64>::from_fn(3, 3, |i, j| points.iter().map(|p| (p[i] - c[i]) * (p[j] - c[j])).sum::<f64>());
+    match cov.self_adjoint_eigen(faer::Side::Lower) {
+        Ok(eig) => {
+            let u = eig.U();
+            ([c[0], c[1], c[2]], crate::vec3::normalize([u[(0, 0)], u[(1, 0)], u[(2, 0)]]))
+        }
+        Err(_) => (c, [f64::NAN; 3]),
+    }
+}
+
+/// Sag (MODEL.md §7): distance of the ridge midpoint from the crease of the displaced flanks,
+/// the line where planes fitted to the far flanks (|v| > 0.6 c) intersect.
+pub fn sag(ridge: &Ridge, x: &[Vec3]) -> f64 {
+    let c = ridge.config.flanks.corner_v();
+    let material = &ridge.model.sheet.mesh.material;
+    let flank = |side: f64| -> Vec<Vec3> { (0..x.len()).filter(|&i| material[i][1] * side > 0.6 * c).map(|i| x[i]).collect() };
+    let (c1, n1) = fit_plane(&flank(1.0));
+    let (c2, n2) = fit_plane(&flank(-1.0));
+    let d = cross(n1, n2);
+    let dd = dot(d, d);
+    let (h1, h2) = (dot(n1, c1), dot(n2, c2));
+    let p = crate::vec3::scale(1.0 / dd, crate::vec3::add(crate::vec3::scale(h1, cross(n2, d)), crate::vec3::scale(h2, cross(d, n1))));
+    let m = x[ridge.mesh.ridge_line[ridge.mesh.ridge_line.len() / 2]];
+    let r = sub(m, p);
+    let dh = crate::vec3::scale(1.0 / dd.sqrt(), d);
+    norm(sub(r, crate::vec3::scale(dot(r, dh), dh)))
 }

@@ -100,7 +100,15 @@ fn summary_json(
     let x = ridge.model.sheet.positions(&m.q);
     let obs = crate::observe::ridge_observables(ridge, &x);
     let c = &ridge.config;
+    let profile = crate::observe::ridge_profile(ridge, &m.q, &x);
+    let (mid_strain, mid_curvature) = profile.near_midpoint();
     serde_json::json!({
+        "ridge_width": profile.ridge_width(),
+        "sag": crate::observe::sag(ridge, &x),
+        "midpoint_strain": mid_strain,
+        "midpoint_strain_scaled": mid_strain * c.lambda.powf(-2.0 / 3.0),
+        "midpoint_curvature": mid_curvature,
+        "midpoint_curvature_scaled": mid_curvature * c.lambda.cbrt(),
         "ridgesim_version": super::VERSION,
         "config": c,
         "solver": { "method": method, "settings": settings, "start": start },
