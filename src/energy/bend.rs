@@ -46,8 +46,20 @@ pub fn energy(p: BendParams, fit: &Mat3, c0: &Vec3, own: &[Vec3; 3], opp: &[Opti
     0.5 * p.weight * dot(dc, mv(&metric(p.nu_b), dc))
 }
 
-/// Energy and gradient only.
-pub fn gradient(p: BendParams, fit: &Mat3, c0: &Vec3, own: &[Vec3; 3], opp: &[Option<Vec3>; 3]) -> (f64, [Vec3; 6]) {
+/// The triangle's frame and the opposite points' heights above it.
+struct Heights {
+    e1: Vec3,
+    e2: Vec3,
+    /// |n|, n = e₁ × e₂.
+    m: f64,
+    nh: Vec3,
+    /// w_k = r_{3+k} − r₀ and z_k = w_k·n̂ (zero for a free ghost).
+    w: [Vec3; 3],
+    z: [f64; 3],
+}
+
+#[inline]
+fn heights(own: &[Vec3; 3], opp: &[Option<Vec3>; 3]) -> Heights {
     let e1 = sub(own[1], own[0]);
     let e2 = sub(own[2], own[0]);
     let n = cross(e1, e2);
@@ -61,6 +73,12 @@ pub fn gradient(p: BendParams, fit: &Mat3, c0: &Vec3, own: &[Vec3; 3], opp: &[Op
             z[k] = dot(w[k], nh);
         }
     }
+    Heights { e1, e2, m, nh, w, z }
+}
+
+/// Energy and gradient only.
+pub fn gradient(p: BendParams, fit: &Mat3, c0: &Vec3, own: &[Vec3; 3], opp: &[Option<Vec3>; 3]) -> (f64, [Vec3; 6]) {
+    let Heights { e1, e2, m, nh, w, z } = heights(own, opp);
     let met = metric(p.nu_b);
     let dc = sub(mv(fit, z), *c0);
     let mdc = mv(&met, dc);
@@ -68,13 +86,14 @@ pub fn gradient(p: BendParams, fit: &Mat3, c0: &Vec3, own: &[Vec3; 3], opp: &[Op
     // Σ_k t_k ∇z_k: ∂/∂w_k = t_k n̂; ∂/∂n = Σ_k t_k (I − n̂n̂ᵀ) w_k / |n|.
     let mut gsum = [0.0; 3];
     let mut grad = [[0.0; 3]; 6];
+    let mut tsum = 0.0;
     for k in 0..3 {
         if opp[k].is_some() {
             gsum = add(gsum, scale(t[k] / m, sub(w[k], scale(z[k], nh))));
             grad[3 + k] = scale(t[k], nh);
+            tsum += t[k];
         }
     }
-    let tsum = t[0] * opp[0].is_some() as u8 as f64 + t[1] * opp[1].is_some() as u8 as f64 + t[2] * opp[2].is_some() as u8 as f64;
     grad[1] = cross(e2, gsum);
     grad[2] = cross(gsum, e1);
     grad[0] = scale(-1.0, add(scale(tsum, nh), add(grad[1], grad[2])));
@@ -92,19 +111,11 @@ pub fn evaluate(
     want_hessian: bool,
     exact: bool,
 ) -> BendOut {
-    let e1 = sub(own[1], own[0]);
-    let e2 = sub(own[2], own[0]);
-    let n = cross(e1, e2);
-    let m = norm(n);
-    let nh = scale(1.0 / m, n);
-    let mut z = [0.0; 3];
-    let mut w = [[0.0; 3]; 3];
+    let Heights { e1, e2, m, nh, w, z } = heights(own, opp);
+    // ∂z_k/∂n = (I − n̂n̂ᵀ) w_k / |n|.
     let mut gn = [[0.0; 3]; 3];
     for k in 0..3 {
-        if let Some(r) = opp[k] {
-            w[k] = sub(r, own[0]);
-            z[k] = dot(w[k], nh);
-            // ∂z/∂n = (I − n̂n̂ᵀ) w / |n|.
+        if opp[k].is_some() {
             gn[k] = scale(1.0 / m, sub(w[k], scale(z[k], nh)));
         }
     }
