@@ -86,3 +86,60 @@ impl Ridge {
         sheet.reduce(&x)
     }
 }
+
+impl Ridge {
+    /// Reduced coordinates on this ridge's mesh of the configuration `q` of another ridge of the
+    /// same geometry (typically a coarser mesh): the displacement from the sharp fold is
+    /// interpolated linearly on the other mesh's triangles (material coordinates), then reduced
+    /// onto this mesh's constraints. Used for mesh continuation (coarse → fine).
+    pub fn interpolate_from(&self, other: &Ridge, q: &[f64]) -> Vec<f64> {
+        let src = &other.model.sheet;
+        let x_src = src.positions(q);
+        let disp: Vec<crate::vec3::Vec3> = x_src.iter().zip(&src.x0).map(|(a, b)| crate::vec3::sub(*a, *b)).collect();
+        // Strips between consecutive distinct u-coordinates of the source mesh.
+        let mut us: Vec<f64> = src.mesh.material.iter().map(|p| p[0]).collect();
+        us.sort_by(f64::total_cmp);
+        us.dedup_by(|a, b| (*a - *b).abs() < 1e-15);
+        let strip_of = |u: f64| us.partition_point(|&x| x <= u).saturating_sub(1).min(us.len().saturating_sub(2));
+        let mut strips: Vec<Vec<usize>> = vec![Vec::new(); us.len()];
+        for (t, tri) in src.mesh.triangles.iter().enumerate() {
+            let umin = tri.iter().map(|&i| src.mesh.material[i][0]).fold(f64::INFINITY, f64::min);
+            strips[strip_of(umin)].push(t);
+        }
+        let barycentric = |t: usize, p: [f64; 2]| {
+            let [a, b, c] = src.mesh.triangles[t].map(|i| src.mesh.material[i]);
+            let det = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
+            let l1 = ((p[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (p[1] - a[1])) / det;
+            let l2 = ((b[0] - a[0]) * (p[1] - a[1]) - (p[0] - a[0]) * (b[1] - a[1])) / det;
+            [1.0 - l1 - l2, l1, l2]
+        };
+        let sheet = &self.model.sheet;
+        let x: Vec<crate::vec3::Vec3> = sheet
+            .mesh
+            .material
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| {
+                let s = strip_of(p[0]);
+                // The containing triangle (largest minimum barycentric weight, robust on edges).
+                let mut best = (f64::NEG_INFINITY, 0usize, [0.0; 3]);
+                for strip in s.saturating_sub(1)..=(s + 1).min(strips.len() - 1) {
+                    for &t in &strips[strip] {
+                        let l = barycentric(t, p);
+                        let m = l[0].min(l[1]).min(l[2]);
+                        if m > best.0 {
+                            best = (m, t, l);
+                        }
+                    }
+                }
+                let tri = src.mesh.triangles[best.1];
+                let mut d = [0.0; 3];
+                for k in 0..3 {
+                    d = crate::vec3::add(d, crate::vec3::scale(best.2[k], disp[tri[k]]));
+                }
+                crate::vec3::add(sheet.x0[i], d)
+            })
+            .collect();
+        sheet.reduce(&x)
+    }
+}

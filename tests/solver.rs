@@ -95,3 +95,24 @@ fn the_default_start_finds_the_outward_rest_state_below_the_inward_branch() {
     let ratio = outward.energies.bending / outward.energies.stretching;
     assert!(ratio > 4.5 && ratio < 6.5, "B/S = {ratio}");
 }
+
+/// Mesh continuation: a state interpolated onto the same mesh is the same state; a coarse
+/// solution interpolated onto a finer mesh is close to its minimum and Newton finishes there at
+/// the same energy as from the plain start.
+#[test]
+fn mesh_continuation_reaches_the_same_minimum() {
+    let coarse = ridgesim::config::RidgeConfig { lambda: 1e-3, resolution: 1, ..Default::default() }.build().unwrap();
+    let fine = ridgesim::config::RidgeConfig { lambda: 1e-3, resolution: 2, ..Default::default() }.build().unwrap();
+    let s = SolveSettings::default();
+    let c = newton::minimize(&coarse.model, &coarse.rest_guess(), &s, &Default::default()).unwrap();
+    let same = coarse.interpolate_from(&coarse, &c.q);
+    assert!(same.iter().zip(&c.q).all(|(a, b)| (a - b).abs() < 1e-12));
+    let q0 = fine.interpolate_from(&coarse, &c.q);
+    let e_interp = fine.model.energies(&q0).total;
+    let direct = newton::minimize(&fine.model, &fine.rest_guess(), &s, &Default::default()).unwrap();
+    let cont = newton::minimize(&fine.model, &q0, &s, &Default::default()).unwrap();
+    assert!(cont.stable);
+    assert!((cont.energies.total - direct.energies.total).abs() < 1e-8 * direct.energies.total);
+    assert!(e_interp < 1.2 * direct.energies.total, "interpolated start energy {e_interp}");
+    assert!(cont.iterations <= direct.iterations);
+}
