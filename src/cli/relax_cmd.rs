@@ -92,7 +92,14 @@ pub fn relax(
             // finish on this one from the interpolated state.
             let coarse_config = RidgeConfig { resolution: (ridge.config.resolution / 2).max(1), ..ridge.config };
             let coarse = coarse_config.build().map_err(|e| MinimizeError::Linear(format!("coarse mesh: {e}")))?;
-            let c = relax_from(&coarse, &coarse.rest_guess(), method, settings)?;
+            // A coarse run that stops short still gives a good start: its last state is used.
+            let c = match relax_from(&coarse, &coarse.rest_guess(), method, settings) {
+                Ok(c) => c,
+                Err(e) => match e.last_state() {
+                    Some(s) => s.clone(),
+                    None => return Err(e),
+                },
+            };
             let mut fine = relax_from(ridge, &ridge.interpolate_from(&coarse, &c.q), method, settings)?;
             fine.iterations += c.iterations;
             fine.seconds += c.seconds;
