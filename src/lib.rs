@@ -9,6 +9,7 @@ pub mod geometry;
 pub mod io;
 pub mod load;
 pub mod mesh;
+pub mod modes;
 pub mod observe;
 pub mod sheet;
 pub mod solve;

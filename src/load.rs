@@ -26,6 +26,8 @@ pub struct LoadSettings {
     /// Amplitude (units of X) of the seeded random normal imperfection; 0 = none.
     pub imperfection: f64,
     pub seed: u64,
+    /// Lowest Hessian eigenvalues (plain metric, κ/X²) recorded at every equilibrium; 0 = none.
+    pub modes: usize,
 }
 
 impl Default for LoadSettings {
@@ -39,6 +41,7 @@ impl Default for LoadSettings {
             threshold_tolerance: 1e-3,
             imperfection: 0.0,
             seed: 1,
+            modes: 0,
         }
     }
 }
@@ -55,6 +58,8 @@ pub struct LoadStep {
     pub ridge_strain: f64,
     pub buckled: bool,
     pub iterations: usize,
+    /// The `LoadSettings::modes` lowest eigenvalues of the Hessian, ascending (empty when 0).
+    pub eigenvalues: Vec<f64>,
     #[serde(skip)]
     pub q: Vec<f64>,
 }
@@ -73,12 +78,14 @@ pub struct LoadPath {
 #[derive(Debug)]
 pub enum LoadError {
     Minimize { load: f64, error: MinimizeError },
+    Modes { load: f64, error: crate::modes::ModeError },
 }
 
 impl std::fmt::Display for LoadError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             LoadError::Minimize { load, error } => write!(f, "at load C_P = {load:e}: {error}"),
+            LoadError::Modes { load, error } => write!(f, "at load C_P = {load:e}: {error}"),
         }
     }
 }
@@ -154,15 +161,26 @@ impl LoadRun<'_> {
             .map_err(|error| LoadError::Minimize { load, error })?;
         let x = self.ridge.model.sheet.positions(&m.q);
         let profile = ridge_profile(self.ridge, &m.q, &x);
+        let eigenvalues = if self.load.modes > 0 {
+            let settings = crate::modes::ModeSettings { count: self.load.modes, threads: self.solve.threads, ..Default::default() };
+            crate::modes::lowest_modes(&self.ridge.model, &m.q, &settings).map_err(|error| LoadError::Modes { load, error })?.eigenvalues
+        } else {
+            Vec::new()
+        };
+        let lowest = match eigenvalues.first() {
+            Some(&l) => Some(l),
+            None => lowest_eigenvalue(self.ridge, &m.q, &self.solve),
+        };
         Ok(LoadStep {
             load,
             delta: f64::NAN,
             energies: m.energies,
-            lowest_eigenvalue: lowest_eigenvalue(self.ridge, &m.q, &self.solve),
+            lowest_eigenvalue: lowest,
             stable: m.stable,
             ridge_strain: mid_ridge_strain(&profile),
             buckled: false,
             iterations: m.iterations,
+            eigenvalues,
             q: m.q,
         })
     }

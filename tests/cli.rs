@@ -114,7 +114,8 @@ fn relax_that_cannot_converge_says_so_and_still_writes_its_state() {
 fn a_failed_continuation_still_writes_the_target_mesh_state() {
     // Resolution 4 relaxes on resolution 2 first; two iterations are not enough for either.
     let out = tmp("cont");
-    let r = ridgesim(&["relax", "--lambda", "1e-2", "--resolution", "4", "--max-iterations", "2", "--out", out.to_str().unwrap(), "--quiet"]);
+    let r =
+        ridgesim(&["relax", "--lambda", "1e-2", "--resolution", "4", "--max-iterations", "2", "--out", out.to_str().unwrap(), "--quiet"]);
     assert_eq!(r.status.code(), Some(1), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(!String::from_utf8_lossy(&r.stderr).contains("panicked"));
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();

@@ -20,12 +20,24 @@ pub struct BenchArgs {
     /// mesh from the same start to Newton's final gradient norm, side by side.
     #[arg(long)]
     pub solvers: bool,
-    /// Wall-clock limit per baseline run in seconds (with --solvers).
-    #[arg(long, default_value_t = 300.0)]
-    pub time_limit: f64,
+    /// Wall-clock limit per baseline run in seconds (with --solvers: default 300; with --modes:
+    /// default 60).
+    #[arg(long, allow_hyphen_values = true)]
+    pub time_limit: Option<f64>,
     /// Baselines to run with --solvers (comma separated: lbfgs, cg).
     #[arg(long, value_delimiter = ',', default_value = "lbfgs,cg")]
     pub baselines: Vec<String>,
+    /// Instead of assembly: relax with Newton, then the --count lowest normal modes by
+    /// shift-invert Krylov–Schur and by the baseline without shift-invert (Jacobi-preconditioned
+    /// block LOBPCG, up to --time-limit) on the same Hessian, side by side.
+    #[arg(long, conflicts_with = "solvers")]
+    pub modes: bool,
+    /// Number of modes with --modes.
+    #[arg(long, default_value_t = 8)]
+    pub count: usize,
+    /// Eigenproblem with --modes: plain or mass.
+    #[arg(long, default_value = "plain")]
+    pub metric: String,
 }
 
 fn best<F: FnMut()>(repeat: usize, mut f: F) -> f64 {
@@ -41,6 +53,9 @@ fn best<F: FnMut()>(repeat: usize, mut f: F) -> f64 {
 pub fn run(a: BenchArgs) -> Result<(), CliError> {
     if a.solvers {
         return solvers(&a);
+    }
+    if a.modes {
+        return modes(&a);
     }
     let config = a.ridge.config()?;
     let t0 = Instant::now();
@@ -112,7 +127,8 @@ pub fn run(a: BenchArgs) -> Result<(), CliError> {
 fn solvers(a: &BenchArgs) -> Result<(), CliError> {
     use crate::solve::{Method, SolveSettings};
     let config = a.ridge.config()?;
-    crate::error::positive("time-limit", a.time_limit)?;
+    let time_limit = a.time_limit.unwrap_or(300.0);
+    crate::error::positive("time-limit", time_limit)?;
     let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
     let q0 = ridge.rest_guess();
     let newton = crate::solve::newton::minimize(&ridge.model, &q0, &SolveSettings::default(), &Default::default())
@@ -122,7 +138,7 @@ fn solvers(a: &BenchArgs) -> Result<(), CliError> {
         "gradient_norm": newton.gradient_norm, "energy": newton.energies.total, "converged": true, "stable": newton.stable})];
     let methods: Vec<Method> = a.baselines.iter().map(|m| m.parse()).collect::<Result<_, _>>()?;
     for method in methods {
-        let settings = SolveSettings { tolerance: target, max_iterations: usize::MAX, time_limit: a.time_limit, ..Default::default() };
+        let settings = SolveSettings { tolerance: target, max_iterations: usize::MAX, time_limit, ..Default::default() };
         let (m, converged) = match crate::solve::baseline(&ridge.model, &q0, &settings, method) {
             Ok(m) => (m, true),
             Err(e) => match e.last_state() {
@@ -135,7 +151,7 @@ fn solvers(a: &BenchArgs) -> Result<(), CliError> {
             "speedup_of_newton": m.seconds / newton.seconds}));
     }
     let summary = serde_json::json!({"ridgesim_version": super::VERSION, "config": config, "nodes": ridge.model.sheet.n_nodes(),
-        "target_gradient_norm": target, "time_limit_s": a.time_limit, "runs": rows});
+        "target_gradient_norm": target, "time_limit_s": time_limit, "runs": rows});
     if a.json {
         print_json(&summary);
     } else {
@@ -146,7 +162,7 @@ fn solvers(a: &BenchArgs) -> Result<(), CliError> {
             config.resolution,
             ridge.model.sheet.n_nodes(),
             target,
-            a.time_limit
+            time_limit
         );
         println!("  method   seconds     iterations   |g|         energy          converged   Newton speed-up");
         for r in &rows {
@@ -161,6 +177,103 @@ fn solvers(a: &BenchArgs) -> Result<(), CliError> {
                 r["energy"].as_f64().unwrap_or(0.0),
                 conv
             );
+        }
+    }
+    Ok(())
+}
+
+/// First time in a LOBPCG history at which every Ritz value is within `rel` of the reference.
+fn time_to_accuracy(history: &[(f64, Vec<f64>)], reference: &[f64], rel: f64) -> Option<f64> {
+    history.iter().find(|(_, v)| v.iter().zip(reference).all(|(a, b)| (a - b).abs() <= rel * b.abs())).map(|(t, _)| *t)
+}
+
+/// Shift-invert normal modes against the baseline without shift-invert on the same Hessian
+/// (issue 5).
+fn modes(a: &BenchArgs) -> Result<(), CliError> {
+    use crate::modes::{EigenMethod, Metric, ModeSettings, lowest_modes_ordered, nested_dissection};
+    use crate::solve::SolveSettings;
+    let config = a.ridge.config()?;
+    let time_limit = a.time_limit.unwrap_or(60.0);
+    crate::error::positive("time-limit", time_limit)?;
+    if !(1..=200).contains(&a.count) {
+        return Err(CliError::Input(format!("invalid --count: got {}, allowed 1 ≤ count ≤ 200", a.count)));
+    }
+    let metric: Metric = a.metric.parse()?;
+    let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+    let model = &ridge.model;
+    let relax = crate::solve::newton::minimize(model, &ridge.rest_guess(), &SolveSettings::default(), &Default::default())
+        .map_err(|e| CliError::Failed(format!("newton: {e}")))?;
+    let t = Instant::now();
+    let h = model.hessian(&relax.q, HessianKind::Exact);
+    let assembly = t.elapsed().as_secs_f64();
+    let mass = (metric == Metric::Mass).then(|| crate::modes::dof_mass(model));
+    let base = ModeSettings { count: a.count, metric, ..Default::default() };
+    let t = Instant::now();
+    let order = nested_dissection(model);
+    let ordering = t.elapsed().as_secs_f64();
+    let si = lowest_modes_ordered(h.as_ref(), mass.as_deref(), Some(&order), &base).map_err(|e| CliError::Failed(e.to_string()))?;
+    let lob_settings = ModeSettings { method: EigenMethod::Lobpcg, tolerance: 1e-6, time_limit, ..base };
+    let lob =
+        lowest_modes_ordered(h.as_ref(), mass.as_deref(), Some(&order), &lob_settings).map_err(|e| CliError::Failed(e.to_string()))?;
+    let max_error = lob.eigenvalues.iter().zip(&si.eigenvalues).map(|(a, b)| (a - b).abs() / b.abs()).fold(0.0, f64::max);
+    let t6 = time_to_accuracy(&lob.history, &si.eigenvalues, 1e-6);
+    let t3 = time_to_accuracy(&lob.history, &si.eigenvalues, 1e-3);
+    let rel_res =
+        |m: &crate::modes::Modes| m.residuals.iter().zip(&m.eigenvalues).map(|(r, l)| r / l.abs().max(1e-300)).fold(0.0, f64::max);
+    let summary = serde_json::json!({
+        "ridgesim_version": super::VERSION, "config": config, "nodes": model.sheet.n_nodes(), "dofs": model.n_dofs(),
+        "hessian_nnz": model.pattern.nnz(), "threads": base.threads, "count": a.count, "metric": metric,
+        "relax_s": relax.seconds, "hessian_assembly_s": assembly, "ordering_s": ordering,
+        "shift_invert": {"seconds": si.seconds, "factor_seconds": si.factor_seconds, "factorizations": si.factorizations,
+            "solves": si.applications, "shift": si.shift, "certificate": si.certificate, "eigenvalues": si.eigenvalues,
+            "max_relative_residual": rel_res(&si)},
+        "baseline": {"method": "lobpcg (Jacobi)", "seconds": lob.seconds, "time_limit_s": time_limit, "iterations": lob.iterations,
+            "products": lob.applications, "converged_by_residual": lob.converged, "eigenvalues": lob.eigenvalues,
+            "max_relative_eigenvalue_error": max_error, "max_relative_residual": rel_res(&lob),
+            "seconds_to_1e-3": t3, "seconds_to_1e-6": t6},
+        "speedup_to_1e-6": t6.map(|t| t / si.seconds),
+    });
+    if a.json {
+        print_json(&summary);
+    } else {
+        println!(
+            "ridgesim {} bench --modes: λ = {:e}, resolution {} ({} nodes, {} dofs, Hessian nnz {}), {} lowest, {} metric, {} threads",
+            super::VERSION,
+            config.lambda,
+            config.resolution,
+            model.sheet.n_nodes(),
+            model.n_dofs(),
+            model.pattern.nnz(),
+            a.count,
+            metric.name(),
+            base.threads
+        );
+        println!(
+            "  equilibrium (Newton) {:.2} s, Hessian assembly {:.3} s, nested-dissection order {:.3} s",
+            relax.seconds, assembly, ordering
+        );
+        println!(
+            "  shift-invert Krylov–Schur: {:.3} s ({} factorisations {:.3} s, {} solves), max ‖Av−λv‖/|λ| {:.1e}, inertia-certified: {}",
+            si.seconds,
+            si.factorizations,
+            si.factor_seconds,
+            si.applications,
+            rel_res(&si),
+            si.certificate.is_some()
+        );
+        let fmt = |t: Option<f64>| t.map_or(format!("not within {time_limit} s"), |t| format!("{t:.2} s"));
+        println!(
+            "  baseline LOBPCG (Jacobi):  {:.3} s, {} iterations, {} products, {}/{} converged by residual, max |λ − λ_si|/λ_si {:.1e}",
+            lob.seconds, lob.iterations, lob.applications, lob.converged, a.count, max_error
+        );
+        println!("    all {} eigenvalues to 1e-3: {}; to 1e-6: {}", a.count, fmt(t3), fmt(t6));
+        match t6 {
+            Some(t) => println!("  speed-up of shift-invert (to 1e-6): {:.0}×", t / si.seconds),
+            None => println!("  speed-up of shift-invert (to 1e-6): > {:.0}×", lob.seconds / si.seconds),
+        }
+        println!("     k   shift-invert        LOBPCG at stop");
+        for (j, (l, b)) in si.eigenvalues.iter().zip(&lob.eigenvalues).enumerate() {
+            println!("  {:>4}   {l:<18.10e}  {b:<18.10e}", j + 1);
         }
     }
     Ok(())

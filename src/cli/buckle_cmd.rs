@@ -35,6 +35,10 @@ pub struct BuckleArgs {
     /// Most load steps before giving up.
     #[arg(long, default_value_t = 200)]
     pub max_steps: usize,
+    /// Record the K lowest Hessian eigenvalues (plain metric, κ/X²) at every equilibrium as
+    /// path.csv columns eig_1..eig_K (0 = none, at most 64).
+    #[arg(long, default_value_t = 0)]
+    pub modes: usize,
 }
 
 /// Least-squares fit E = E₀ + ½Γ(Δ − Δ₀)² (as a quadratic c₀ + c₁Δ + c₂Δ²).
@@ -79,9 +83,10 @@ pub fn quadratic_fit(delta: &[f64], energy: &[f64]) -> Option<(f64, f64, f64)> {
     Some((e0, gamma, delta0))
 }
 
-fn step_csv_row(s: &LoadStep) -> String {
+fn step_csv_row(s: &LoadStep, modes: usize) -> String {
+    let eig: String = (0..modes).map(|j| s.eigenvalues.get(j).map_or(",".to_string(), |v| format!(",{v:e}"))).collect();
     format!(
-        "{:e},{:e},{},{},{},{},{},{},{}\n",
+        "{:e},{:e},{},{},{},{},{},{},{}{eig}\n",
         s.load,
         s.delta,
         s.energies.bending,
@@ -101,6 +106,9 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     }
     crate::error::positive("threshold-tolerance", a.threshold_tolerance)?;
     crate::error::in_range("imperfection", a.imperfection, 0.0, 0.1)?;
+    if a.modes > 64 {
+        return Err(CliError::Input(format!("invalid --modes: got {}, allowed 0 ≤ modes ≤ 64", a.modes)));
+    }
     let mut ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
     let load = LoadSettings {
         growth: a.growth,
@@ -108,6 +116,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         imperfection: a.imperfection,
         seed: a.seed,
         max_steps: a.max_steps,
+        modes: a.modes,
         ..Default::default()
     };
     let mut start = ridge.rest_guess();
@@ -139,10 +148,14 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     let seconds = t0.elapsed().as_secs_f64();
     // path.csv
     let mut csv =
-        String::from("load_cp,delta,energy_bending,energy_stretching,energy_potential,lowest_eigenvalue,stable,ridge_strain_mid,buckled\n");
-    csv += &step_csv_row(&path.rest);
+        String::from("load_cp,delta,energy_bending,energy_stretching,energy_potential,lowest_eigenvalue,stable,ridge_strain_mid,buckled");
+    for j in 1..=a.modes {
+        csv += &format!(",eig_{j}");
+    }
+    csv += "\n";
+    csv += &step_csv_row(&path.rest, a.modes);
     for s in &path.steps {
-        csv += &step_csv_row(s);
+        csv += &step_csv_row(s, a.modes);
     }
     crate::io::write_atomic(&a.out.join("path.csv"), csv.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
     let write_state = |name: &str,
@@ -208,6 +221,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     summary["threshold"] = serde_json::json!({
         "load": th.load, "delta": th.delta, "energy": e_c, "energies": th.energies, "max_ratio": th_profile.max_ratio(),
         "ridge_strain_mid": th.ridge_strain, "lowest_eigenvalue": th.lowest_eigenvalue, "load_precision": bk.load / th.load - 1.0,
+        "eigenvalues": th.eigenvalues,
     });
     summary["buckled_state"] = serde_json::json!({"load": bk.load, "delta": bk.delta, "energy": bk.energies.bending + bk.energies.stretching, "energies": bk.energies, "ridge_strain_mid": bk.ridge_strain});
     summary["energy_ratio"] = serde_json::json!(e_c / e_rest);

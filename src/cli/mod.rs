@@ -6,6 +6,7 @@ mod bench;
 mod buckle_cmd;
 mod energy_cmd;
 mod mesh_cmd;
+mod modes_cmd;
 mod relax_cmd;
 
 use clap::{Parser, Subcommand};
@@ -35,7 +36,11 @@ pub enum Command {
     Mesh(mesh_cmd::MeshArgs),
     /// Evaluate each energy term of a configuration read from a .vtu file.
     Energy(energy_cmd::EnergyArgs),
-    /// Benchmarks: assembly (1 and 2 threads side by side), or with --solvers Newton vs CG / L-BFGS.
+    /// Lowest normal modes (Hessian eigenpairs) at an equilibrium under load: eigenvalues, mode
+    /// shapes as .vtu fields, localisation and position along the ridge.
+    Modes(modes_cmd::ModesArgs),
+    /// Benchmarks: assembly (1 and 2 threads side by side), or with --solvers Newton vs CG / L-BFGS,
+    /// or with --modes shift-invert normal modes vs LOBPCG.
     Bench(bench::BenchArgs),
 }
 
@@ -59,6 +64,7 @@ pub fn main() -> ExitCode {
         Command::Buckle(a) => buckle_cmd::run(a),
         Command::Mesh(a) => mesh_cmd::run(a),
         Command::Energy(a) => energy_cmd::run(a),
+        Command::Modes(a) => modes_cmd::run(a),
         Command::Bench(a) => bench::run(a),
     };
     match result {
