@@ -27,18 +27,14 @@
 //!   would do it (the paper's block Lanczos took days); stops at a wall-clock limit.
 
 use crate::energy::{HessianKind, Model};
-use crate::solve::ldlt::{Inertia, LdltError};
+use crate::solve::ldlt::{Inertia, LdltError, SparseLdlt};
 use crate::vec3::{Vec3, add, dot, norm, normalize, scale};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::linalg::cholesky::ldlt::factor::{LdltParams, LdltRegularization};
 use faer::linalg::matmul::matmul;
 use faer::matrix_free::LinOp;
 use faer::matrix_free::eigen::{PartialEigenParams, partial_self_adjoint_eigen, partial_self_adjoint_eigen_scratch};
-use faer::sparse::linalg::cholesky::{
-    LdltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering, factorize_symbolic_cholesky, supernodal::SupernodalLdltRef,
-};
 use faer::sparse::{SparseColMat, SparseColMatRef};
-use faer::{Accum, Col, Mat, MatMut, MatRef, Par, Side};
+use faer::{Accum, Col, Mat, MatMut, MatRef, Par};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
@@ -428,7 +424,7 @@ fn dense_eigen(a: MatRef<'_, f64>, par: Par) -> Result<(Vec<f64>, Mat<f64>), Mod
     Ok((vals, vecs))
 }
 
-fn inertia_at_zero(ldlt: &mut ShiftedLdlt, a: SparseColMatRef<'_, usize, f64>, par: Par) -> Result<Option<usize>, ModeError> {
+fn inertia_at_zero(ldlt: &mut SparseLdlt, a: SparseColMatRef<'_, usize, f64>, par: Par) -> Result<Option<usize>, ModeError> {
     match ldlt.factorize(a, 0.0, par) {
         Ok(i) => Ok(Some(i.negative)),
         Err(LdltError::Breakdown(_)) => Ok(None),
@@ -510,147 +506,6 @@ fn residuals(a: SparseColMatRef<'_, usize, f64>, vals: &[f64], vecs: &[Vec<f64>]
         .collect()
 }
 
-/// Sparse LDLᵀ of A − σI (no pivoting, like [`crate::solve::ldlt::SparseLdlt`]) with the symbolic
-/// analysis done once, for a fill-reducing ordering of the caller's choice: AMD, or the
-/// nested dissection of [`nested_dissection`], which on the large ridge meshes factorises about
-/// a third faster than AMD with the same fill (its elimination tree is balanced, so the two
-/// halves of each separator factorise in parallel).
-pub struct ShiftedLdlt {
-    n: usize,
-    symbolic: SymbolicCholesky<usize>,
-    diag_pos: Vec<usize>,
-    values: Vec<f64>,
-    l_values: Vec<f64>,
-    mem: MemBuffer,
-    factorized: bool,
-}
-
-impl std::fmt::Debug for ShiftedLdlt {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ShiftedLdlt").field("n", &self.n).field("nnz_l", &self.l_values.len()).finish()
-    }
-}
-
-impl ShiftedLdlt {
-    /// Symbolic analysis of a square pattern with both triangles stored, sorted rows and the
-    /// diagonal present in every column; `order[k]` = the k-th unknown to eliminate (None = AMD).
-    pub fn analyse(
-        pattern: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
-        order: Option<&[usize]>,
-        par: Par,
-    ) -> Result<Self, LdltError> {
-        let n = pattern.nrows();
-        if pattern.ncols() != n {
-            return Err(LdltError::Symbolic(format!("matrix must be square, got {}x{}", n, pattern.ncols())));
-        }
-        let mut diag_pos = Vec::with_capacity(n);
-        for j in 0..n {
-            let rows = pattern.row_idx_of_col_raw(j);
-            let p =
-                rows.iter().position(|&i| i == j).ok_or_else(|| LdltError::Symbolic(format!("diagonal entry missing in column {j}")))?;
-            diag_pos.push(pattern.col_ptr()[j] + p);
-        }
-        let symbolic = match order {
-            None => factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, Default::default()),
-            Some(order) => {
-                if order.len() != n {
-                    return Err(LdltError::Symbolic(format!("ordering has {} entries, the matrix {n} rows", order.len())));
-                }
-                let mut inverse = vec![usize::MAX; n];
-                for (k, &i) in order.iter().enumerate() {
-                    if i >= n || inverse[i] != usize::MAX {
-                        return Err(LdltError::Symbolic("the ordering is not a permutation".into()));
-                    }
-                    inverse[i] = k;
-                }
-                let perm = faer::perm::PermRef::new_checked(order, &inverse, n);
-                factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Custom(perm), Default::default())
-            }
-        }
-        .map_err(|e| LdltError::Symbolic(format!("{e:?}")))?;
-        let params: faer::Spec<LdltParams, f64> = Default::default();
-        let req = symbolic.factorize_numeric_ldlt_scratch::<f64>(par, params).or(symbolic.solve_in_place_scratch::<f64>(1, par));
-        let mem = MemBuffer::try_new(req).map_err(|_| LdltError::Symbolic("out of memory allocating scratch".into()))?;
-        let l_values = vec![0.0; symbolic.len_val()];
-        Ok(ShiftedLdlt { n, symbolic, diag_pos, values: vec![0.0; pattern.compute_nnz()], l_values, mem, factorized: false })
-    }
-
-    /// LDLᵀ of A + shift·I (A with the analysed pattern); the inertia read from D. A zero or
-    /// non-finite pivot is a breakdown.
-    pub fn factorize(&mut self, a: SparseColMatRef<'_, usize, f64>, shift: f64, par: Par) -> Result<Inertia, LdltError> {
-        self.factorized = false;
-        if a.nrows() != self.n || a.val().len() != self.values.len() {
-            return Err(LdltError::Symbolic("the matrix does not have the analysed pattern".into()));
-        }
-        if !shift.is_finite() {
-            return Err(LdltError::Breakdown(format!("non-finite shift {shift}")));
-        }
-        self.values.copy_from_slice(a.val());
-        for &p in &self.diag_pos {
-            self.values[p] += shift;
-        }
-        if self.n == 0 {
-            self.factorized = true;
-            return Ok(Inertia { negative: 0, zero: 0, positive: 0 });
-        }
-        let shifted = SparseColMatRef::new(a.symbolic(), &self.values);
-        self.symbolic
-            .factorize_numeric_ldlt::<f64>(
-                &mut self.l_values,
-                shifted,
-                Side::Lower,
-                LdltRegularization::default(),
-                par,
-                MemStack::new(&mut self.mem),
-                Default::default(),
-            )
-            .map_err(|_| LdltError::Breakdown("zero or non-finite pivot".into()))?;
-        // Pivot signs of D (faer's layout, as in `solve::ldlt`): simplicial — the first entry of
-        // each column of L; supernodal — the diagonal of each supernode's top block.
-        let mut inertia = Inertia { negative: 0, zero: 0, positive: 0 };
-        let mut count = |d: f64| {
-            if !d.is_finite() || d == 0.0 {
-                inertia.zero += 1;
-            } else if d > 0.0 {
-                inertia.positive += 1;
-            } else {
-                inertia.negative += 1;
-            }
-        };
-        match self.symbolic.raw() {
-            SymbolicCholeskyRaw::Simplicial(sym) => {
-                for &start in &sym.col_ptr()[..self.n] {
-                    count(self.l_values[start]);
-                }
-            }
-            SymbolicCholeskyRaw::Supernodal(sym) => {
-                let l = SupernodalLdltRef::new(sym, &self.l_values);
-                for s in 0..sym.n_supernodes() {
-                    let val = l.supernode(s).val();
-                    for k in 0..val.ncols() {
-                        count(val[(k, k)]);
-                    }
-                }
-            }
-        }
-        if inertia.zero > 0 {
-            return Err(LdltError::Breakdown(format!("{} zero or non-finite pivot(s) in D", inertia.zero)));
-        }
-        self.factorized = true;
-        Ok(inertia)
-    }
-
-    /// Solve (A + shift·I) x = rhs in place with the last factorisation.
-    pub fn solve_in_place(&mut self, rhs: &mut [f64], par: Par) {
-        assert!(self.factorized && rhs.len() == self.n, "solve without a factorisation or with a wrong length");
-        if self.n == 0 {
-            return;
-        }
-        let rhs = MatMut::from_column_major_slice_mut(rhs, self.n, 1);
-        LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(faer::Conj::No, rhs, par, MemStack::new(&mut self.mem));
-    }
-}
-
 /// A nested-dissection elimination order of the reduced dofs from the mesh geometry: split the
 /// nodes at the median of their material coordinate along the longer extent, the nodes of the
 /// second half coupled to the first (in the Hessian's node graph) are the separator, eliminated
@@ -714,7 +569,7 @@ pub fn nested_dissection(model: &Model) -> Vec<usize> {
 /// (A − σI)⁻¹ scaled by `scale`, one LDLᵀ solve per column.
 struct ShiftInvertOp<'a> {
     n: usize,
-    ldlt: Mutex<&'a mut ShiftedLdlt>,
+    ldlt: Mutex<&'a mut SparseLdlt>,
     scale: f64,
     par: Par,
     applications: AtomicUsize,
@@ -818,7 +673,7 @@ fn orthonormalize(mut y: Mat<f64>) -> Mat<f64> {
 /// Factorise A − σI positive definite, lowering σ from `first` (the factorisation has no
 /// pivoting, so a breakdown is treated like a negative pivot). Returns σ.
 fn positive_shift(
-    ldlt: &mut ShiftedLdlt,
+    ldlt: &mut SparseLdlt,
     a: SparseColMatRef<'_, usize, f64>,
     first: f64,
     step0: f64,
@@ -848,7 +703,7 @@ fn shift_invert(a: SparseColMatRef<'_, usize, f64>, order: Option<&[usize]>, set
     let anorm = gershgorin(a);
     let diag_scale = diagonal(a).iter().map(|d| d.abs()).sum::<f64>() / n.max(1) as f64;
     let t_factor = Instant::now();
-    let mut ldlt = ShiftedLdlt::analyse(a.symbolic(), order, par)?;
+    let mut ldlt = SparseLdlt::analyse_ordered(a.symbolic(), order)?;
     // Inertia of A itself (σ = 0): the number of negative eigenvalues (Sylvester; M^{-1/2}
     // H M^{-1/2} is congruent to H, so the count is the Hessian's in both metrics).
     let mut factorizations = 1;
@@ -935,7 +790,7 @@ fn shift_invert(a: SparseColMatRef<'_, usize, f64>, order: Option<&[usize]>, set
 
 /// Krylov–Schur on (A − σI)⁻¹ with the factorisation in `ldlt`: the vectors of the `want`
 /// largest θ (n × want) and the number of solves.
-fn krylov_schur(ldlt: &mut ShiftedLdlt, n: usize, want: usize, settings: &ModeSettings, par: Par) -> Result<(Mat<f64>, usize), ModeError> {
+fn krylov_schur(ldlt: &mut SparseLdlt, n: usize, want: usize, settings: &ModeSettings, par: Par) -> Result<(Mat<f64>, usize), ModeError> {
     // Scale the operator so that its dominant eigenvalue is about 1 (faer's tolerance is
     // absolute): three power steps, whose vector, rich in the wanted modes, starts the iteration.
     let mut v = start_vector(n, 0x05EE_D0F4_D0E5);
@@ -1090,7 +945,7 @@ fn lobpcg(a: SparseColMatRef<'_, usize, f64>, order: Option<&[usize]>, settings:
         history.push((start.elapsed().as_secs_f64(), theta.clone()));
     }
     let vectors: Vec<Vec<f64>> = (0..k).map(|j| col_slice(&x, j).to_vec()).collect();
-    let mut ldlt = ShiftedLdlt::analyse(a.symbolic(), order, par)?;
+    let mut ldlt = SparseLdlt::analyse_ordered(a.symbolic(), order)?;
     let negative = inertia_at_zero(&mut ldlt, a, par)?;
     let residuals = residuals(a, &theta, &vectors);
     Ok(Modes {

@@ -128,6 +128,20 @@ impl SparseLdlt {
     /// `supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL` /
     /// `FORCE_SUPERNODAL` to force a variant).
     pub fn analyse_with_params(pattern: SymbolicSparseColMatRef<'_, usize>, params: CholeskySymbolicParams<'_>) -> Result<Self, LdltError> {
+        Self::analyse_with_ordering(pattern, params, None)
+    }
+
+    /// As [`analyse`](Self::analyse) with a caller's fill-reducing ordering (`order[k]` = the
+    /// unknown eliminated k-th, e.g. a nested dissection from the mesh); `None` = AMD.
+    pub fn analyse_ordered(pattern: SymbolicSparseColMatRef<'_, usize>, order: Option<&[usize]>) -> Result<Self, LdltError> {
+        Self::analyse_with_ordering(pattern, CholeskySymbolicParams::default(), order)
+    }
+
+    fn analyse_with_ordering(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        params: CholeskySymbolicParams<'_>,
+        order: Option<&[usize]>,
+    ) -> Result<Self, LdltError> {
         let n = pattern.nrows();
         if pattern.ncols() != n {
             return Err(LdltError::Symbolic(format!("matrix must be square, got {}x{}", n, pattern.ncols())));
@@ -164,7 +178,27 @@ impl SparseLdlt {
         }
         let pattern_owned = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
 
-        let symbolic = factorize_symbolic_cholesky(pattern_owned.as_ref(), Side::Lower, SymmetricOrdering::Amd, params)
+        let inverse = match order {
+            Some(fwd) => {
+                if fwd.len() != n {
+                    return Err(LdltError::Symbolic(format!("ordering has {} entries, expected {n}", fwd.len())));
+                }
+                let mut inv = vec![usize::MAX; n];
+                for (k, &i) in fwd.iter().enumerate() {
+                    if i >= n || inv[i] != usize::MAX {
+                        return Err(LdltError::Symbolic("the ordering is not a permutation".into()));
+                    }
+                    inv[i] = k;
+                }
+                Some(inv)
+            }
+            None => None,
+        };
+        let ordering = match (order, inverse.as_deref()) {
+            (Some(fwd), Some(inv)) => SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(fwd, inv, n)),
+            _ => SymmetricOrdering::Amd,
+        };
+        let symbolic = factorize_symbolic_cholesky(pattern_owned.as_ref(), Side::Lower, ordering, params)
             .map_err(|e| LdltError::Symbolic(format!("{e:?}")))?;
 
         let scratch_par = Par::Seq;
