@@ -157,7 +157,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     for s in &path.steps {
         csv += &step_csv_row(s, a.modes);
     }
-    crate::io::write_atomic(&a.out.join("path.csv"), csv.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+    super::write_file(&a.out.join("path.csv"), &csv)?;
     let write_state = |name: &str,
                        s: &LoadStep,
                        ridge: &mut crate::config::Ridge,
@@ -179,10 +179,8 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
             history: vec![],
         };
         super::relax_cmd::write_vtu_state(&a.out.join(format!("{name}.vtu")), ridge, &m, summary)?;
-        crate::io::write_atomic(&a.out.join(format!("profile_{name}.csv")), profile.ridge_csv().as_bytes())
-            .map_err(|e| CliError::Failed(e.to_string()))?;
-        crate::io::write_atomic(&a.out.join(format!("bisector_{name}.csv")), profile.bisector_csv().as_bytes())
-            .map_err(|e| CliError::Failed(e.to_string()))?;
+        super::write_file(&a.out.join(format!("profile_{name}.csv")), &profile.ridge_csv())?;
+        super::write_file(&a.out.join(format!("bisector_{name}.csv")), &profile.bisector_csv())?;
         Ok(profile)
     };
     let meta = serde_json::json!({"ridgesim_version": super::VERSION, "config": config, "load": load});
@@ -200,7 +198,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     });
     let (Some(ti), Some(bi)) = (path.threshold, path.buckled) else {
         let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
-        crate::io::write_atomic(&a.out.join("summary.json"), text.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+        super::write_file(&a.out.join("summary.json"), &text)?;
         return Err(CliError::Failed(format!(
             "the ridge did not buckle within {} load steps (last C_P = {:e}); the path was written to {}/path.csv",
             path.steps.len(),
@@ -226,14 +224,13 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     summary["buckled_state"] = serde_json::json!({"load": bk.load, "delta": bk.delta, "energy": bk.energies.bending + bk.energies.stretching, "energies": bk.energies, "ridge_strain_mid": bk.ridge_strain});
     summary["energy_ratio"] = serde_json::json!(e_c / e_rest);
     summary["buckle_position"] = serde_json::json!(bk_profile.buckle_position());
-    summary["threshold"]["max_ratio"] = serde_json::json!(th_profile.max_ratio());
     if let Some((e0, gamma, delta0)) = fit {
         summary["gamma"] = serde_json::json!(gamma);
         summary["delta0"] = serde_json::json!(delta0);
         summary["fit_e0"] = serde_json::json!(e0);
     }
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
-    crate::io::write_atomic(&a.out.join("summary.json"), text.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+    super::write_file(&a.out.join("summary.json"), &text)?;
     if a.json {
         print_json(&summary);
     } else {

@@ -123,3 +123,8 @@ impl RidgeArgs {
 pub fn print_json(v: &serde_json::Value) {
     println!("{}", serde_json::to_string_pretty(v).unwrap_or_default());
 }
+
+/// Write a result file atomically (temp file, then rename); a failure names the file.
+pub fn write_file(path: &std::path::Path, text: &str) -> Result<(), CliError> {
+    crate::io::write_atomic(path, text.as_bytes()).map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))
+}

@@ -317,9 +317,9 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
         });
     }
     write_vtu(&a.out.join("modes.vtu"), &vtu).map_err(|e| CliError::Failed(e.to_string()))?;
-    crate::io::write_atomic(&a.out.join("modes.csv"), csv.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+    super::write_file(&a.out.join("modes.csv"), &csv)?;
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
-    crate::io::write_atomic(&a.out.join("summary.json"), text.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
+    super::write_file(&a.out.join("summary.json"), &text)?;
     if a.json {
         print_json(&summary);
     } else {

@@ -171,7 +171,7 @@ fn summary_json(
 pub fn write_state(dir: &Path, ridge: &Ridge, m: &Minimized, summary: &serde_json::Value) -> Result<(), CliError> {
     write_vtu_state(&dir.join("sheet.vtu"), ridge, m, summary)?;
     let text = serde_json::to_string_pretty(summary).unwrap_or_default();
-    crate::io::write_atomic(&dir.join("summary.json"), text.as_bytes()).map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
+    super::write_file(&dir.join("summary.json"), &text)?;
     Ok(())
 }
 
@@ -346,9 +346,8 @@ fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSetti
         "rows": rows,
         "fit": { "prefactor": prefactor, "exponent_b": b, "paper_b": -0.32, "theory_b": -1.0 / 3.0, "inset_exponent": b_inset },
     });
-    crate::io::write_atomic(&a.out.join("sweep.csv"), csv.as_bytes()).map_err(|e| CliError::Failed(e.to_string()))?;
-    crate::io::write_atomic(&a.out.join("sweep.json"), serde_json::to_string_pretty(&summary).unwrap_or_default().as_bytes())
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    super::write_file(&a.out.join("sweep.csv"), &csv)?;
+    super::write_file(&a.out.join("sweep.json"), &serde_json::to_string_pretty(&summary).unwrap_or_default())?;
     if a.json {
         print_json(&summary);
     } else {
