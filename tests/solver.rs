@@ -116,3 +116,19 @@ fn mesh_continuation_reaches_the_same_minimum() {
     assert!(e_interp < 1.2 * direct.energies.total, "interpolated start energy {e_interp}");
     assert!(cont.iterations <= direct.iterations);
 }
+
+#[test]
+fn trust_region_newton_reaches_the_same_certified_minimum_as_line_search_newton() {
+    let ridge = ridgesim::config::RidgeConfig { lambda: 1e-3, resolution: 1, ..Default::default() }.build().unwrap();
+    let q0 = ridge.rest_guess();
+    let settings = SolveSettings { tolerance: 1e-8, ..Default::default() };
+    let line = newton::minimize(&ridge.model, &q0, &settings, &Default::default()).unwrap();
+    let trust = ridgesim::solve::trust::minimize(&ridge.model, &q0, &settings, &Default::default()).unwrap();
+    assert!(trust.stable && trust.reason == StopReason::Converged, "{:?}", trust.reason);
+    let rel = (trust.energies.total - line.energies.total).abs() / line.energies.total;
+    assert!(rel < 1e-9, "trust {} vs line search {}", trust.energies.total, line.energies.total);
+    // The truncated-CG steps are monotone: every accepted step lowers the energy (to round-off).
+    for w in trust.history.windows(2) {
+        assert!(w[1].energy <= w[0].energy * (1.0 + 1e-13), "{} → {}", w[0].energy, w[1].energy);
+    }
+}

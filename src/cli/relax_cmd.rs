@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 pub struct RelaxArgs {
     #[command(flatten)]
     pub ridge: RidgeArgs,
-    /// Minimiser: newton (certified, default), cg or lbfgs (the baselines).
+    /// Minimiser: newton (certified line-search Newton, default), trust (certified trust-region
+    /// Newton), cg or lbfgs (the baselines, the paper's method).
     #[arg(long, default_value = "newton")]
     pub method: String,
     /// Stop when the reduced gradient norm (units κ/X) is below this, > 0.
@@ -70,7 +71,7 @@ impl std::str::FromStr for Start {
 fn relax_from(ridge: &Ridge, q0: &[f64], method: Method, settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
     match method {
         Method::Newton => crate::solve::newton::minimize(&ridge.model, q0, settings, &Default::default()),
-        Method::Cg | Method::Lbfgs => crate::solve::baseline(&ridge.model, q0, settings, method),
+        Method::Trust | Method::Cg | Method::Lbfgs => crate::solve::baseline(&ridge.model, q0, settings, method),
     }
 }
 
@@ -87,7 +88,7 @@ pub fn relax(
     continuation: bool,
 ) -> Result<Minimized, MinimizeError> {
     match start {
-        Start::Outward if continuation && method == Method::Newton && ridge.config.resolution > 2 => {
+        Start::Outward if continuation && matches!(method, Method::Newton | Method::Trust) && ridge.config.resolution > 2 => {
             // Mesh continuation: relax on a coarser mesh first (cheap factorisations), then
             // finish on this one from the interpolated state.
             let coarse_config = RidgeConfig { resolution: (ridge.config.resolution / 2).max(1), ..ridge.config };

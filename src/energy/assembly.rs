@@ -133,6 +133,16 @@ impl HessianPattern {
         faer::sparse::SparseColMatRef::new(self.symbolic_ref(), values)
     }
 
+    /// y = A x for the stored symmetric matrix A (both triangles stored).
+    pub fn mul_vec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for (j, &xj) in x.iter().enumerate().take(self.n) {
+            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                y[self.row_idx[k]] += values[k] * xj;
+            }
+        }
+    }
+
     /// Position of the first row of node `row_node`'s block in column (col_node, c).
     #[inline]
     fn position(&self, sheet: &Sheet, col_node: usize, c: usize, slot: usize) -> usize {

@@ -6,6 +6,7 @@ pub mod lbfgs;
 pub mod ldlt;
 pub mod linesearch;
 pub mod newton;
+pub mod trust;
 
 use crate::energy::Energies;
 
@@ -14,6 +15,8 @@ use crate::energy::Energies;
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     Newton,
+    /// Trust-region Newton (truncated CG preconditioned by the projected Hessian).
+    Trust,
     Cg,
     Lbfgs,
 }
@@ -23,9 +26,10 @@ impl std::str::FromStr for Method {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "newton" => Ok(Method::Newton),
+            "trust" => Ok(Method::Trust),
             "cg" => Ok(Method::Cg),
             "lbfgs" => Ok(Method::Lbfgs),
-            _ => Err(crate::error::InputError::new("method", format!("got '{s}', allowed: newton, cg, lbfgs"))),
+            _ => Err(crate::error::InputError::new("method", format!("got '{s}', allowed: newton, trust, cg, lbfgs"))),
         }
     }
 }
@@ -150,12 +154,12 @@ pub(crate) fn norm(a: &[f64]) -> f64 {
     dot(a, a).sqrt()
 }
 
-/// Run one of the baseline minimisers (nonlinear CG or L-BFGS).
-
+/// Run the named minimiser with its default knobs.
 pub fn baseline(model: &crate::energy::Model, q0: &[f64], settings: &SolveSettings, method: Method) -> Result<Minimized, MinimizeError> {
     match method {
         Method::Cg => cg::minimize(model, q0, settings),
         Method::Lbfgs => lbfgs::minimize(model, q0, settings, 10),
         Method::Newton => newton::minimize(model, q0, settings, &Default::default()),
+        Method::Trust => trust::minimize(model, q0, settings, &Default::default()),
     }
 }

@@ -33,7 +33,7 @@ impl Default for NewtonSettings {
 }
 
 /// Mean absolute diagonal of a stored Hessian (scale for shifts).
-fn diagonal_scale(model: &Model, values: &[f64]) -> f64 {
+pub(crate) fn diagonal_scale(model: &Model, values: &[f64]) -> f64 {
     let p = &model.pattern;
     let mut s = 0.0;
     for j in 0..p.n {
@@ -48,7 +48,7 @@ fn diagonal_scale(model: &Model, values: &[f64]) -> f64 {
 
 /// Factorize H + σI with the smallest σ ∈ {0, σ₀, 10σ₀, …} (σ₀ = `start_shift`, or 1e-10·scale
 /// when that is 0) that gives no negative pivot, up to `max_shift`. None when even that fails.
-fn factorize_positive(
+pub(crate) fn factorize_positive(
     ldlt: &mut SparseLdlt,
     model: &Model,
     values: &[f64],
@@ -75,7 +75,7 @@ fn factorize_positive(
 
 /// The most negative eigenvector of H, by inverse iteration on H + σI (σ makes it positive
 /// definite, so (H + σI)⁻¹'s dominant eigenvector is H's lowest).
-fn lowest_mode(ldlt: &mut SparseLdlt, n: usize, par: faer::Par) -> Vec<f64> {
+pub(crate) fn lowest_mode(ldlt: &mut SparseLdlt, n: usize, par: faer::Par) -> Vec<f64> {
     let mut v: Vec<f64> = (0..n).map(|i| ((i as f64 + 1.0) * 0.754877666).sin()).collect();
     for _ in 0..60 {
         ldlt.solve_in_place(&mut v, par);
@@ -83,6 +83,61 @@ fn lowest_mode(ldlt: &mut SparseLdlt, n: usize, par: faer::Par) -> Vec<f64> {
         v.iter_mut().for_each(|x| *x /= l);
     }
     v
+}
+
+/// Outcome of the end-of-run check at a stationary point.
+pub(crate) enum Certificate {
+    /// The exact Hessian has no negative or zero pivot: a certified minimum.
+    Minimum,
+    /// A saddle, left along its lowest mode to this lower state.
+    Escaped(Vec<f64>),
+    /// A saddle (or a singular Hessian) with this many negative eigenvalues that no step along
+    /// its lowest mode lowers.
+    Saddle(usize),
+}
+
+/// Certify a stationary point by the inertia of the exact Hessian; at a saddle step off along
+/// the lowest mode, to whichever side is lower. Overwrites g and h with the values at q.
+pub(crate) fn certify_or_escape(
+    model: &Model,
+    q: &[f64],
+    energy: f64,
+    g: &mut [f64],
+    h: &mut [f64],
+    ldlt: &mut SparseLdlt,
+    par: faer::Par,
+) -> Result<Certificate, MinimizeError> {
+    let n = q.len();
+    model.energy_gradient_hessian(q, g, h, HessianKind::Exact);
+    let a = model.pattern.matrix_ref(h);
+    let inertia = match ldlt.factorize(a, 0.0, par) {
+        Ok(i) => i,
+        Err(LdltError::Breakdown(_)) => Inertia { negative: 0, zero: 1, positive: n - 1 },
+        Err(err) => return Err(MinimizeError::Linear(err.to_string())),
+    };
+    if inertia.negative == 0 && inertia.zero == 0 {
+        return Ok(Certificate::Minimum);
+    }
+    let scale = diagonal_scale(model, h);
+    factorize_positive(ldlt, model, h, 0.0, f64::INFINITY, scale, par)?
+        .ok_or_else(|| MinimizeError::Linear("no diagonal shift made the Hessian positive definite".into()))?;
+    let v = lowest_mode(ldlt, n, par);
+    let mut step = 1e-2 * (n as f64).sqrt().recip().max(1e-4);
+    for _ in 0..30 {
+        let mut best: Option<(f64, Vec<f64>)> = None;
+        for sign in [1.0, -1.0] {
+            let cand: Vec<f64> = q.iter().zip(&v).map(|(a, b)| a + sign * step * b).collect();
+            let ec = model.energies(&cand).total;
+            if ec < energy - 1e-14 * energy.abs() && best.as_ref().is_none_or(|b| ec < b.0) {
+                best = Some((ec, cand));
+            }
+        }
+        if let Some((_, cand)) = best {
+            return Ok(Certificate::Escaped(cand));
+        }
+        step *= 0.5;
+    }
+    Ok(Certificate::Saddle(inertia.negative))
 }
 
 /// Minimise from q0.
@@ -121,56 +176,29 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
             );
         }
         if gn < settings.tolerance || at_roundoff {
-            // Certificate: inertia of the exact Hessian.
-            model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Exact);
-            let a = model.pattern.matrix_ref(&h);
-            let inertia = match ldlt.factorize(a, 0.0, par) {
-                Ok(i) => i,
-                Err(LdltError::Breakdown(_)) => Inertia { negative: 0, zero: 1, positive: n - 1 },
-                Err(err) => return Err(MinimizeError::Linear(err.to_string())),
-            };
-            if inertia.negative == 0 && inertia.zero == 0 {
-                return Ok(Minimized {
-                    q,
-                    energies: e,
-                    gradient_norm: gn,
-                    iterations: iteration,
-                    last_energy_change: last_change,
-                    stable: true,
-                    negative_eigenvalues: 0,
-                    reason: StopReason::Converged,
-                    seconds: start.elapsed().as_secs_f64(),
-                    history,
-                });
-            }
-            // A saddle: step off along the lowest mode, to whichever side is lower.
-            let scale = diagonal_scale(model, &h);
-            factorize_positive(&mut ldlt, model, &h, 0.0, f64::INFINITY, scale, par)?
-                .ok_or_else(|| MinimizeError::Linear("no diagonal shift made the Hessian positive definite".into()))?;
-            let v = lowest_mode(&mut ldlt, n, par);
-            let mut best: Option<(f64, Vec<f64>)> = None;
-            let mut step = 1e-2 * (n as f64).sqrt().recip().max(1e-4);
-            for _ in 0..30 {
-                for sign in [1.0, -1.0] {
-                    let cand: Vec<f64> = q.iter().zip(&v).map(|(a, b)| a + sign * step * b).collect();
-                    let ec = model.energies(&cand).total;
-                    if ec < e.total - 1e-14 * e.total.abs() && best.as_ref().is_none_or(|b| ec < b.0) {
-                        best = Some((ec, cand));
-                    }
+            match certify_or_escape(model, &q, e.total, &mut g, &mut h, &mut ldlt, par)? {
+                Certificate::Minimum => {
+                    return Ok(Minimized {
+                        q,
+                        energies: e,
+                        gradient_norm: gn,
+                        iterations: iteration,
+                        last_energy_change: last_change,
+                        stable: true,
+                        negative_eigenvalues: 0,
+                        reason: StopReason::Converged,
+                        seconds: start.elapsed().as_secs_f64(),
+                        history,
+                    });
                 }
-                if best.is_some() {
-                    break;
-                }
-                step *= 0.5;
-            }
-            match best {
-                Some((_, cand)) => {
-                    q = cand;
+                Certificate::Escaped(next) => {
+                    q = next;
                     e = model.energy_gradient(&q, &mut g);
                     exact = false;
+                    at_roundoff = false;
                     continue;
                 }
-                None => {
+                Certificate::Saddle(negative) => {
                     return Ok(Minimized {
                         q,
                         energies: e,
@@ -178,7 +206,7 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
                         iterations: iteration,
                         last_energy_change: last_change,
                         stable: false,
-                        negative_eigenvalues: inertia.negative,
+                        negative_eigenvalues: negative,
                         reason: StopReason::Saddle,
                         seconds: start.elapsed().as_secs_f64(),
                         history,
@@ -301,12 +329,7 @@ pub fn lowest_eigenvalue(model: &Model, q: &[f64], par: faer::Par) -> Option<f64
     let scale = diagonal_scale(model, &h);
     factorize_positive(&mut ldlt, model, &h, 0.0, f64::INFINITY, scale, par).ok()??;
     let v = lowest_mode(&mut ldlt, n, par);
-    let a = model.pattern.matrix_ref(&h);
     let mut hv = vec![0.0; n];
-    for j in 0..n {
-        for k in a.col_ptr()[j]..a.col_ptr()[j + 1] {
-            hv[a.row_idx()[k]] += h[k] * v[j];
-        }
-    }
+    model.pattern.mul_vec(&h, &v, &mut hv);
     Some(dot(&v, &hv) / dot(&v, &v))
 }
