@@ -7,7 +7,7 @@ use std::process::Command;
 fn the_ridge_buckles_like_the_paper_says() {
     let out = std::env::temp_dir().join(format!("ridgesim-buckle-{}", std::process::id()));
     let r = Command::new(env!("CARGO_BIN_EXE_ridgesim"))
-        .args(["buckle", "--lambda", "1.25e-3", "--resolution", "1", "--json", "--out", out.to_str().unwrap()])
+        .args(["buckle", "--lambda", "1.25e-3", "--resolution", "1", "--at-delta", "1e-3,4e-3", "--json", "--out", out.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
@@ -35,6 +35,19 @@ fn the_ridge_buckles_like_the_paper_says() {
     let dc = get(&["threshold", "delta"]);
     assert!(dc > 0.0 && dc < 0.05);
     assert!(get(&["gamma"]) > 0.0);
+    // Displacement control hits its targets on the pre-buckled branch: Δ to 1e-4, the load
+    // between rest and threshold and rising with Δ, the energy between E₀ and E_c.
+    let controlled = j["at_delta"].as_array().unwrap();
+    assert_eq!(controlled.len(), 2);
+    let mut previous_load = 0.0;
+    for (c, target) in controlled.iter().zip([1e-3, 4e-3]) {
+        let f = |k: &str| c[k].as_f64().unwrap();
+        assert!((f("delta") - target).abs() <= 1e-4 * target, "Δ = {} for target {target}", f("delta"));
+        assert!(f("load") > previous_load && f("load") < get(&["threshold", "load"]));
+        assert!(f("energy") > get(&["rest", "energy"]) && f("energy") < get(&["threshold", "energy"]));
+        previous_load = f("load");
+    }
+    assert!(out.join("bisector_delta_1.csv").exists() && out.join("delta_0.vtu").exists());
     // The cylinder criterion: the peak ratio within a factor of two of 0.61 (paper: ~20% above).
     let mr = get(&["threshold", "max_ratio"]);
     assert!(mr > 0.5 && mr < 1.2, "max ratio {mr}");

@@ -39,6 +39,10 @@ pub struct BuckleArgs {
     /// path.csv columns eig_1..eig_K (0 = none, at most 64).
     #[arg(long, default_value_t = 0)]
     pub modes: usize,
+    /// Displacement control: also solve for the pre-buckled states at these Δ (comma
+    /// separated, 0 < Δ ≤ Δ_c); each writes delta_K.vtu, profile_delta_K.csv, bisector_delta_K.csv.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub at_delta: Vec<f64>,
 }
 
 /// Least-squares fit E = E₀ + ½Γ(Δ − Δ₀)² (as a quadratic c₀ + c₁Δ + c₂Δ²).
@@ -86,7 +90,7 @@ pub fn quadratic_fit(delta: &[f64], energy: &[f64]) -> Option<(f64, f64, f64)> {
 fn step_csv_row(s: &LoadStep, modes: usize) -> String {
     let eig: String = (0..modes).map(|j| s.eigenvalues.get(j).map_or(",".to_string(), |v| format!(",{v:e}"))).collect();
     format!(
-        "{:e},{:e},{},{},{},{},{},{},{}{eig}\n",
+        "{:e},{:e},{},{},{},{},{},{},{},{},{:.3},{:.3}{eig}\n",
         s.load,
         s.delta,
         s.energies.bending,
@@ -95,7 +99,10 @@ fn step_csv_row(s: &LoadStep, modes: usize) -> String {
         s.lowest_eigenvalue.map_or(String::from(""), |v| format!("{v:e}")),
         s.stable,
         s.ridge_strain,
-        s.buckled
+        s.buckled,
+        s.iterations,
+        s.solve_seconds,
+        s.eigen_seconds
     )
 }
 
@@ -139,16 +146,21 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         bar.tick();
     };
     let t0 = std::time::Instant::now();
-    let path = {
-        let mut run =
-            LoadRun { ridge: &mut ridge, solve: SolveSettings { progress: a.trace, ..Default::default() }, load, on_step: &mut on_step };
-        run.run(&start).map_err(|e| CliError::Failed(e.to_string()))?
+    let (path, at_delta) = {
+        let mut run = LoadRun::new(&mut ridge, SolveSettings { progress: a.trace, ..Default::default() }, load, &mut on_step);
+        let path = run.run(&start).map_err(|e| CliError::Failed(e.to_string()))?;
+        let mut at_delta = Vec::new();
+        for &target in &a.at_delta {
+            at_delta.push(run.at_delta(&path, target, 1e-4).map_err(|e| CliError::Failed(e.to_string()))?);
+        }
+        (path, at_delta)
     };
     bar.finish_and_clear();
     let seconds = t0.elapsed().as_secs_f64();
     // path.csv
-    let mut csv =
-        String::from("load_cp,delta,energy_bending,energy_stretching,energy_potential,lowest_eigenvalue,stable,ridge_strain_mid,buckled");
+    let mut csv = String::from(
+        "load_cp,delta,energy_bending,energy_stretching,energy_potential,lowest_eigenvalue,stable,ridge_strain_mid,buckled,iterations,solve_seconds,eigen_seconds",
+    );
     for j in 1..=a.modes {
         csv += &format!(",eig_{j}");
     }
@@ -229,6 +241,17 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         summary["delta0"] = serde_json::json!(delta0);
         summary["fit_e0"] = serde_json::json!(e0);
     }
+    let mut controlled = Vec::new();
+    for (k, (s, &target)) in at_delta.iter().zip(&a.at_delta).enumerate() {
+        let profile = write_state(&format!("delta_{k}"), s, &mut ridge, &meta)?;
+        controlled.push(serde_json::json!({
+            "target": target, "delta": s.delta, "delta_scaled": s.delta * config.lambda.powf(-2.0 / 3.0), "load": s.load,
+            "energy": s.energies.bending + s.energies.stretching, "energies": s.energies, "ridge_strain_mid": s.ridge_strain,
+            "max_ratio": profile.max_ratio(), "ridge_width": profile.ridge_width(),
+            "files": [format!("delta_{k}.vtu"), format!("profile_delta_{k}.csv"), format!("bisector_delta_{k}.csv")],
+        }));
+    }
+    summary["at_delta"] = serde_json::json!(controlled);
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
     super::write_file(&a.out.join("summary.json"), &text)?;
     if a.json {
@@ -262,6 +285,16 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         );
         if let Some((_, gamma, delta0)) = fit {
             println!("  fit E = E₀ + ½Γ(Δ−Δ₀)²: Γ = {gamma:.4e}, Δ₀ = {delta0:.4e}");
+        }
+        for s in &at_delta {
+            println!(
+                "  at Δ = {:.5e} (Δ·λ^(-2/3) = {:.4}): C_P = {:.4e}  E = {:.6}  ridge strain {:.3e}",
+                s.delta,
+                s.delta * config.lambda.powf(-2.0 / 3.0),
+                s.load,
+                s.energies.bending + s.energies.stretching,
+                s.ridge_strain
+            );
         }
         println!("  wrote {}/summary.json, path.csv, profile_*.csv, bisector_*.csv, rest/threshold/buckled .vtu", a.out.display());
     }

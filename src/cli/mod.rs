@@ -4,6 +4,7 @@
 
 mod bench;
 mod buckle_cmd;
+mod collapse_cmd;
 mod energy_cmd;
 mod mesh_cmd;
 mod modes_cmd;
@@ -39,6 +40,9 @@ pub enum Command {
     /// Lowest normal modes (Hessian eigenpairs) at an equilibrium under load: eigenvalues, mode
     /// shapes as .vtu fields, localisation and position along the ridge.
     Modes(modes_cmd::ModesArgs),
+    /// Experiment: bisector curvature profiles of several λ at equal Δ·λ^(-2/3), rescaled, and
+    /// the spread of their collapse (MODEL.md §7).
+    Collapse(collapse_cmd::CollapseArgs),
     /// Benchmarks: assembly (1 and 2 threads side by side), or with --solvers Newton vs CG / L-BFGS,
     /// or with --modes shift-invert normal modes vs LOBPCG.
     Bench(bench::BenchArgs),
@@ -65,6 +69,7 @@ pub fn main() -> ExitCode {
         Command::Mesh(a) => mesh_cmd::run(a),
         Command::Energy(a) => energy_cmd::run(a),
         Command::Modes(a) => modes_cmd::run(a),
+        Command::Collapse(a) => collapse_cmd::run(a),
         Command::Bench(a) => bench::run(a),
     };
     match result {

@@ -74,13 +74,21 @@ pub(crate) fn factorize_positive(
 }
 
 /// The most negative eigenvector of H, by inverse iteration on H + σI (σ makes it positive
-/// definite, so (H + σI)⁻¹'s dominant eigenvector is H's lowest).
+/// definite, so (H + σI)⁻¹'s dominant eigenvector is H's lowest). Stops when the growth factor
+/// ‖(H + σI)⁻¹v‖ has settled to 1e-10 (at most 60 solves).
 pub(crate) fn lowest_mode(ldlt: &mut SparseLdlt, n: usize, par: faer::Par) -> Vec<f64> {
     let mut v: Vec<f64> = (0..n).map(|i| ((i as f64 + 1.0) * 0.754877666).sin()).collect();
-    for _ in 0..60 {
+    let l = norm(&v);
+    v.iter_mut().for_each(|x| *x /= l);
+    let mut previous = f64::NAN;
+    for k in 0..60 {
         ldlt.solve_in_place(&mut v, par);
         let l = norm(&v);
         v.iter_mut().for_each(|x| *x /= l);
+        if k >= 4 && (l - previous).abs() <= 1e-10 * l {
+            break;
+        }
+        previous = l;
     }
     v
 }
@@ -321,14 +329,19 @@ fn partial(q: Vec<f64>, e: Energies, gn: f64, iterations: usize, start: Instant,
 /// Lowest eigenvalue of the exact Hessian at q: factorise H + σI positive definite, inverse
 /// iteration for the dominant eigenvector of (H + σI)⁻¹, then the Rayleigh quotient with H.
 pub fn lowest_eigenvalue(model: &Model, q: &[f64], par: faer::Par) -> Option<f64> {
+    let mut ldlt = SparseLdlt::analyse(model.pattern.symbolic_ref()).ok()?;
+    lowest_eigenvalue_with(&mut ldlt, model, q, par)
+}
+
+/// [`lowest_eigenvalue`] reusing a symbolic analysis of the model's pattern (load paths).
+pub fn lowest_eigenvalue_with(ldlt: &mut SparseLdlt, model: &Model, q: &[f64], par: faer::Par) -> Option<f64> {
     let n = model.n_dofs();
     let mut g = vec![0.0; n];
     let mut h = vec![0.0; model.pattern.nnz()];
     model.energy_gradient_hessian(q, &mut g, &mut h, HessianKind::Exact);
-    let mut ldlt = SparseLdlt::analyse(model.pattern.symbolic_ref()).ok()?;
     let scale = diagonal_scale(model, &h);
-    factorize_positive(&mut ldlt, model, &h, 0.0, f64::INFINITY, scale, par).ok()??;
-    let v = lowest_mode(&mut ldlt, n, par);
+    factorize_positive(ldlt, model, &h, 0.0, f64::INFINITY, scale, par).ok()??;
+    let v = lowest_mode(ldlt, n, par);
     let mut hv = vec![0.0; n];
     model.pattern.mul_vec(&h, &v, &mut hv);
     Some(dot(&v, &hv) / dot(&v, &v))

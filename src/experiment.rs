@@ -1,0 +1,136 @@
+//! Experiments across thicknesses. The collapse of the bisector curvature profile at equal
+//! rescaled load (MODEL.md §7, paper §4.3): at the same Δ·λ^{−2/3} the profiles C_⊥·λ^{1/3}
+//! against v·λ^{−1/3} of different λ fall on one curve.
+
+use crate::config::RidgeConfig;
+use crate::load::{LoadRun, LoadSettings, LoadStep};
+use crate::observe::ridge_profile;
+use crate::solve::SolveSettings;
+
+/// One rescaled bisector profile at a displacement-controlled state.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CollapseCurve {
+    pub lambda: f64,
+    /// Δ·λ^{−2/3} asked for.
+    pub scaled_delta: f64,
+    /// The state reached: Δ, C_P and energies.
+    pub delta: f64,
+    pub load: f64,
+    pub energy: f64,
+    /// v·λ^{−1/3} (v ≥ 0, across the ridge along the bisector) and C_⊥·λ^{1/3}.
+    pub v_scaled: Vec<f64>,
+    pub curvature_scaled: Vec<f64>,
+}
+
+/// How far the curves of one Δ·λ^{−2/3} are from one another.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CollapseSpread {
+    pub scaled_delta: f64,
+    /// Largest (max − min)/mean of C_⊥·λ^{1/3} over the λ, on the grid v·λ^{−1/3} ∈ [0, v_max].
+    pub max_relative_spread: f64,
+    /// The same at the ridge-line (v = 0, interpolated to the first point off it).
+    pub spread_at_ridge: f64,
+    pub v_max: f64,
+}
+
+/// Per-λ outcome of the load path: threshold Δ_c·λ^{−2/3} and the time it took.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CollapseRun {
+    pub lambda: f64,
+    pub nodes: usize,
+    pub threshold_scaled_delta: Option<f64>,
+    pub seconds: f64,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Collapse {
+    pub runs: Vec<CollapseRun>,
+    pub curves: Vec<CollapseCurve>,
+    pub spreads: Vec<CollapseSpread>,
+}
+
+/// Linear interpolation of (x, y) sorted by x at t (clamped to the ends).
+fn interpolate(x: &[f64], y: &[f64], t: f64) -> f64 {
+    let k = x.partition_point(|&a| a < t);
+    if k == 0 {
+        return y[0];
+    }
+    if k >= x.len() {
+        return y[x.len() - 1];
+    }
+    let w = (t - x[k - 1]) / (x[k] - x[k - 1]);
+    y[k - 1] + w * (y[k] - y[k - 1])
+}
+
+/// Spread of a set of curves on a common grid of `points` values in [0, v_max].
+pub fn spread(curves: &[&CollapseCurve], v_max: f64, points: usize) -> (f64, f64) {
+    let at = |t: f64| -> f64 {
+        let vals: Vec<f64> = curves.iter().map(|c| interpolate(&c.v_scaled, &c.curvature_scaled, t)).collect();
+        let (lo, hi) = vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+        (hi - lo) / mean.abs().max(1e-300)
+    };
+    let max = (0..=points).map(|i| at(v_max * i as f64 / points as f64)).fold(0.0, f64::max);
+    (max, at(0.0))
+}
+
+/// Run the load path at each λ (same geometry and resolution as `base`), then solve, by
+/// displacement control, for the states at each Δ·λ^{−2/3} and rescale their bisector profiles.
+/// `on_run` reports each finished λ (progress).
+pub fn collapse(
+    base: &RidgeConfig,
+    lambdas: &[f64],
+    scaled: &[f64],
+    load: &LoadSettings,
+    solve: &SolveSettings,
+    v_max: f64,
+    on_run: &mut dyn FnMut(&CollapseRun),
+) -> Result<Collapse, Box<dyn std::error::Error>> {
+    let mut runs = Vec::new();
+    let mut curves = Vec::new();
+    for &lambda in lambdas {
+        let t = std::time::Instant::now();
+        let config = RidgeConfig { lambda, ..*base };
+        let mut ridge = config.build()?;
+        let start = ridge.rest_guess();
+        let mut quiet = |_: &LoadStep| {};
+        let mut run = LoadRun::new(&mut ridge, *solve, *load, &mut quiet);
+        let path = run.run(&start)?;
+        let l23 = lambda.powf(2.0 / 3.0);
+        let threshold_scaled_delta = path.threshold.map(|k| path.steps[k].delta / l23);
+        for &s in scaled {
+            let step = run.at_delta(&path, s * l23, 1e-4)?;
+            let x = run.ridge.model.sheet.positions(&step.q);
+            let profile = ridge_profile(run.ridge, &step.q, &x);
+            let mut points: Vec<(f64, f64)> = profile
+                .bisector_v
+                .iter()
+                .zip(&profile.bisector_curvature)
+                .filter(|(v, _)| **v >= 0.0)
+                .map(|(v, c)| (v / lambda.cbrt(), c.abs() * lambda.cbrt()))
+                .collect();
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            curves.push(CollapseCurve {
+                lambda,
+                scaled_delta: s,
+                delta: step.delta,
+                load: step.load,
+                energy: step.energies.bending + step.energies.stretching,
+                v_scaled: points.iter().map(|p| p.0).collect(),
+                curvature_scaled: points.iter().map(|p| p.1).collect(),
+            });
+        }
+        let r = CollapseRun { lambda, nodes: run.ridge.model.sheet.n_nodes(), threshold_scaled_delta, seconds: t.elapsed().as_secs_f64() };
+        on_run(&r);
+        runs.push(r);
+    }
+    let spreads = scaled
+        .iter()
+        .map(|&s| {
+            let set: Vec<&CollapseCurve> = curves.iter().filter(|c| c.scaled_delta == s).collect();
+            let (max_relative_spread, spread_at_ridge) = spread(&set, v_max, 200);
+            CollapseSpread { scaled_delta: s, max_relative_spread, spread_at_ridge, v_max }
+        })
+        .collect();
+    Ok(Collapse { runs, curves, spreads })
+}
