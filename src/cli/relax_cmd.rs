@@ -75,6 +75,11 @@ fn relax_from(ridge: &Ridge, q0: &[f64], method: Method, settings: &SolveSetting
     }
 }
 
+/// Below this λ the default relaxation starts from a relaxed thicker sheet.
+pub const LAMBDA_CONTINUATION_BELOW: f64 = 8e-6;
+/// Ratio of successive thicknesses in that continuation.
+pub const LAMBDA_STEP: f64 = 2.2;
+
 /// Relax a ridge. The resting ridge is multistable: besides the rest state with the flanks
 /// displaced outward (MODEL.md §5) there is a branch with the flanks displaced inward, lower only
 /// for thick sheets (λ ≳ 5e-3); `Start::Both` relaxes from each start and keeps the lower.
@@ -87,8 +92,28 @@ pub fn relax(
     start: Start,
     continuation: bool,
 ) -> Result<Minimized, MinimizeError> {
+    let newton_like = matches!(method, Method::Newton | Method::Trust);
     match start {
-        Start::Outward if continuation && matches!(method, Method::Newton | Method::Trust) && ridge.config.resolution > 2 => {
+        Start::Outward if continuation && newton_like && ridge.config.lambda < LAMBDA_CONTINUATION_BELOW => {
+            // Thickness continuation: start from the resting ridge relaxed at λ × LAMBDA_STEP
+            // (recursively), interpolated onto this mesh. From the
+            // guess alone Newton crawls along the soft flank modes for hundreds of iterations
+            // at λ ≲ 5e-6.
+            let thick_config = RidgeConfig { lambda: ridge.config.lambda * LAMBDA_STEP, ..ridge.config };
+            let thick = thick_config.build().map_err(|e| MinimizeError::Linear(format!("thicker sheet: {e}")))?;
+            let t = match relax(&thick, method, settings, start, continuation) {
+                Ok(t) => t,
+                Err(e) => match e.last_state() {
+                    Some(s) => s.clone(),
+                    None => return Err(e),
+                },
+            };
+            let mut thin = relax_from(ridge, &ridge.interpolate_from(&thick, &t.q), method, settings)?;
+            thin.iterations += t.iterations;
+            thin.seconds += t.seconds;
+            Ok(thin)
+        }
+        Start::Outward if continuation && newton_like && ridge.config.resolution > 2 => {
             // Mesh continuation: relax on a coarser mesh first (cheap factorisations), then
             // finish on this one from the interpolated state.
             let coarse_config = RidgeConfig { resolution: (ridge.config.resolution / 2).max(1), ..ridge.config };
