@@ -26,10 +26,15 @@ pub struct CollapseCurve {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct CollapseSpread {
     pub scaled_delta: f64,
-    /// Largest (max − min)/mean of C_⊥·λ^{1/3} over the λ, on the grid v·λ^{−1/3} ∈ [0, v_max].
+    /// Largest (max − min)/mean of C_⊥·λ^{1/3} over the λ, on the grid v·λ^{−1/3} ∈ [v_min, v_max].
     pub max_relative_spread: f64,
-    /// The same at the ridge-line (v = 0, interpolated to the first point off it).
+    /// The same at the ridge-line (v = 0, the first point off it), where the mesh's midpoint
+    /// dimple (MODEL.md §3) depresses C_⊥: reported, not part of the range by default.
     pub spread_at_ridge: f64,
+    /// (max − min)/mean of the profiles' peak values, and the peak positions v·λ^{−1/3}.
+    pub peak_spread: f64,
+    pub peak_positions: Vec<f64>,
+    pub v_min: f64,
     pub v_max: f64,
 }
 
@@ -62,16 +67,24 @@ fn interpolate(x: &[f64], y: &[f64], t: f64) -> f64 {
     y[k - 1] + w * (y[k] - y[k - 1])
 }
 
-/// Spread of a set of curves on a common grid of `points` values in [0, v_max].
-pub fn spread(curves: &[&CollapseCurve], v_max: f64, points: usize) -> (f64, f64) {
-    let at = |t: f64| -> f64 {
-        let vals: Vec<f64> = curves.iter().map(|c| interpolate(&c.v_scaled, &c.curvature_scaled, t)).collect();
-        let (lo, hi) = vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
-        let mean = vals.iter().sum::<f64>() / vals.len() as f64;
-        (hi - lo) / mean.abs().max(1e-300)
-    };
-    let max = (0..=points).map(|i| at(v_max * i as f64 / points as f64)).fold(0.0, f64::max);
+/// (max − min)/mean of values.
+fn relative_range(vals: &[f64]) -> f64 {
+    let (lo, hi) = vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+    (hi - lo) / mean.abs().max(1e-300)
+}
+
+/// Spread of a set of curves: the largest relative range over `points` + 1 grid values in
+/// [v_min, v_max], and the relative range at v = 0.
+pub fn spread(curves: &[&CollapseCurve], v_min: f64, v_max: f64, points: usize) -> (f64, f64) {
+    let at = |t: f64| relative_range(&curves.iter().map(|c| interpolate(&c.v_scaled, &c.curvature_scaled, t)).collect::<Vec<_>>());
+    let max = (0..=points).map(|i| at(v_min + (v_max - v_min) * i as f64 / points as f64)).fold(0.0, f64::max);
     (max, at(0.0))
+}
+
+/// Peak value and its position of a curve.
+fn peak(c: &CollapseCurve) -> (f64, f64) {
+    c.v_scaled.iter().zip(&c.curvature_scaled).fold((f64::NEG_INFINITY, 0.0), |best, (&v, &k)| if k > best.0 { (k, v) } else { best })
 }
 
 /// Run the load path at each λ (same geometry and resolution as `base`), then solve, by
@@ -83,6 +96,7 @@ pub fn collapse(
     scaled: &[f64],
     load: &LoadSettings,
     solve: &SolveSettings,
+    v_min: f64,
     v_max: f64,
     on_run: &mut dyn FnMut(&CollapseRun),
 ) -> Result<Collapse, Box<dyn std::error::Error>> {
@@ -128,8 +142,17 @@ pub fn collapse(
         .iter()
         .map(|&s| {
             let set: Vec<&CollapseCurve> = curves.iter().filter(|c| c.scaled_delta == s).collect();
-            let (max_relative_spread, spread_at_ridge) = spread(&set, v_max, 200);
-            CollapseSpread { scaled_delta: s, max_relative_spread, spread_at_ridge, v_max }
+            let (max_relative_spread, spread_at_ridge) = spread(&set, v_min, v_max, 200);
+            let peaks: Vec<(f64, f64)> = set.iter().map(|c| peak(c)).collect();
+            CollapseSpread {
+                scaled_delta: s,
+                max_relative_spread,
+                spread_at_ridge,
+                peak_spread: relative_range(&peaks.iter().map(|p| p.0).collect::<Vec<_>>()),
+                peak_positions: peaks.iter().map(|p| p.1).collect(),
+                v_min,
+                v_max,
+            }
         })
         .collect();
     Ok(Collapse { runs, curves, spreads })

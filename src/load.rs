@@ -357,7 +357,8 @@ impl LoadRun<'_> {
             // Bisection on C_P between the last pre-buckled state and the first load past it.
             let mut lo = last.clone();
             while hi_load / lo.load - 1.0 >= self.load.threshold_tolerance {
-                let mid_load = (lo.load * hi_load).sqrt();
+                // Geometric midpoint (arithmetic while the lower end is the unloaded rest state).
+                let mid_load = if lo.load > 0.0 { (lo.load * hi_load).sqrt() } else { 0.5 * hi_load };
                 match self.continue_branch(mid_load, &lo.q)? {
                     Continued::Departed(q) => (hi_load, hi_step, hi_q) = (mid_load, None, q),
                     Continued::Equilibrium(mut mid) => {

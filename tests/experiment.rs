@@ -19,11 +19,11 @@ fn curve(lambda: f64, factor: f64) -> CollapseCurve {
 #[test]
 fn spread_is_zero_for_identical_curves_and_the_relative_gap_otherwise() {
     let (a, b) = (curve(1e-3, 1.0), curve(5e-4, 1.0));
-    let (max, at_ridge) = spread(&[&a, &b], 2.0, 100);
+    let (max, at_ridge) = spread(&[&a, &b], 0.0, 2.0, 100);
     assert!(max < 1e-14 && at_ridge < 1e-14);
     // Curves 20% apart everywhere: (1.2 − 1)/1.1 at every v.
     let c = curve(2.5e-4, 1.2);
-    let (max, at_ridge) = spread(&[&a, &c], 2.0, 100);
+    let (max, at_ridge) = spread(&[&a, &c], 0.5, 2.0, 100);
     assert!((max - 0.2 / 1.1).abs() < 1e-12 && (at_ridge - 0.2 / 1.1).abs() < 1e-12, "{max} {at_ridge}");
 }
 

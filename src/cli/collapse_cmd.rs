@@ -19,7 +19,10 @@ pub struct CollapseArgs {
     /// below every λ's threshold Δ_c·λ^{−2/3}, ≈ 0.5–0.65 on the default mesh).
     #[arg(long, value_delimiter = ',', default_value = "0.25,0.45")]
     pub scaled: Vec<f64>,
-    /// The spread is measured on v·λ^{−1/3} ∈ [0, v_max].
+    /// The spread is measured on v·λ^{−1/3} ∈ [v_min, v_max]; below ~0.5 the mesh's midpoint
+    /// dimple (MODEL.md §3) depresses C_⊥ (its spread at v = 0 is reported separately).
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    pub v_min: f64,
     #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
     pub v_max: f64,
     /// Output directory: collapse.csv and summary.json.
@@ -42,7 +45,8 @@ pub fn run(a: CollapseArgs) -> Result<(), CliError> {
     for &s in &a.scaled {
         crate::error::in_range("scaled", s, 1e-6, 10.0)?;
     }
-    crate::error::in_range("v-max", a.v_max, 1e-3, 100.0)?;
+    crate::error::in_range("v-min", a.v_min, 0.0, 100.0)?;
+    crate::error::in_range("v-max", a.v_max, a.v_min + 1e-3, 100.0)?;
     let show = !a.quiet && !a.json;
     let mut on_run = |r: &CollapseRun| {
         if show {
@@ -56,7 +60,7 @@ pub fn run(a: CollapseArgs) -> Result<(), CliError> {
         }
     };
     let t0 = std::time::Instant::now();
-    let result = collapse(&base, &a.lambdas, &a.scaled, &LoadSettings::default(), &SolveSettings::default(), a.v_max, &mut on_run)
+    let result = collapse(&base, &a.lambdas, &a.scaled, &LoadSettings::default(), &SolveSettings::default(), a.v_min, a.v_max, &mut on_run)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let mut csv = String::from("lambda,scaled_delta,v_scaled,curvature_scaled\n");
     for c in &result.curves {
@@ -94,10 +98,13 @@ pub fn run(a: CollapseArgs) -> Result<(), CliError> {
         );
         for s in &result.spreads {
             println!(
-                "  Δ·λ^(-2/3) = {}: spread of C_⊥·λ^(1/3) over v·λ^(-1/3) ∈ [0, {}]: max {:.1}%, at the ridge-line {:.1}%",
+                "  Δ·λ^(-2/3) = {}: spread of C_⊥·λ^(1/3) over v·λ^(-1/3) ∈ [{}, {}]: max {:.1}%; peaks {:.1}% apart at v·λ^(-1/3) = {:.2?}; at the ridge-line {:.1}%",
                 s.scaled_delta,
+                s.v_min,
                 s.v_max,
                 100.0 * s.max_relative_spread,
+                100.0 * s.peak_spread,
+                s.peak_positions,
                 100.0 * s.spread_at_ridge
             );
         }

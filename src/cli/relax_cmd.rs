@@ -75,6 +75,9 @@ fn relax_from(ridge: &Ridge, q0: &[f64], method: Method, settings: &SolveSetting
     }
 }
 
+/// The thinnest sheet of the paper's study (its fit range ends here).
+pub const PAPER_THINNEST: f64 = 1.77e-5;
+
 /// Below this λ the default relaxation starts from a relaxed thicker sheet.
 pub const LAMBDA_CONTINUATION_BELOW: f64 = 8e-6;
 /// Ratio of successive thicknesses in that continuation.
@@ -365,12 +368,19 @@ fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSetti
     let insets: Vec<f64> = rows.iter().map(|r| r["observables"]["insets"][0].as_f64().unwrap_or(f64::NAN)).collect();
     let (prefactor, b) = power_fit(&ls, &es);
     let (_, b_inset) = power_fit(&ls, &insets);
+    // The paper's range, λ ≥ 1.77e-5, fitted on its own too (thinner points extend the study).
+    let paper: Vec<usize> = (0..ls.len()).filter(|&i| ls[i] >= PAPER_THINNEST * (1.0 - 1e-9)).collect();
+    let paper_fit = (paper.len() >= 2 && paper.len() < ls.len()).then(|| {
+        let (p, b) = power_fit(&paper.iter().map(|&i| ls[i]).collect::<Vec<_>>(), &paper.iter().map(|&i| es[i]).collect::<Vec<_>>());
+        serde_json::json!({ "prefactor": p, "exponent_b": b, "lambda_min": PAPER_THINNEST })
+    });
     let summary = serde_json::json!({
         "ridgesim_version": super::VERSION,
         "config": base,
         "method": method,
         "rows": rows,
         "fit": { "prefactor": prefactor, "exponent_b": b, "paper_b": -0.32, "theory_b": -1.0 / 3.0, "inset_exponent": b_inset },
+        "fit_paper_range": paper_fit,
     });
     super::write_file(&a.out.join("sweep.csv"), &csv)?;
     super::write_file(&a.out.join("sweep.json"), &serde_json::to_string_pretty(&summary).unwrap_or_default())?;
@@ -379,6 +389,9 @@ fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSetti
     } else {
         print!("{csv}");
         println!("fit: E = {prefactor:.4} λ^{b:.4}   (paper b = −0.32, theory −1/3); vertex inset ∝ λ^{b_inset:.3}");
+        if let Some(f) = &paper_fit {
+            println!("fit over the paper's range λ ≥ {PAPER_THINNEST:e}: b = {:.4}", f["exponent_b"].as_f64().unwrap_or(f64::NAN));
+        }
         println!("wrote {}/sweep.csv, {}/sweep.json", a.out.display(), a.out.display());
     }
     Ok(())
