@@ -35,6 +35,8 @@ fn the_ridge_buckles_like_the_paper_says() {
     let dc = get(&["threshold", "delta"]);
     assert!(dc > 0.0 && dc < 0.05);
     assert!(get(&["gamma"]) > 0.0);
+    // E(Δ) is well fitted by the quadratic form (rms residual below 1% of E₀).
+    assert!(get(&["fit_rms_relative"]) < 1e-2, "fit residual {}", get(&["fit_rms_relative"]));
     // Displacement control hits its targets on the pre-buckled branch: Δ to 1e-4, the load
     // between rest and threshold and rising with Δ, the energy between E₀ and E_c.
     let controlled = j["at_delta"].as_array().unwrap();

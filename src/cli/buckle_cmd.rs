@@ -240,6 +240,14 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         summary["gamma"] = serde_json::json!(gamma);
         summary["delta0"] = serde_json::json!(delta0);
         summary["fit_e0"] = serde_json::json!(e0);
+        // How well the quadratic form fits: rms residual relative to E₀, over the fitted states.
+        let rms = (pre
+            .iter()
+            .map(|s| (s.energies.bending + s.energies.stretching - e0 - 0.5 * gamma * (s.delta - delta0).powi(2)).powi(2))
+            .sum::<f64>()
+            / pre.len().max(1) as f64)
+            .sqrt();
+        summary["fit_rms_relative"] = serde_json::json!(rms / e_rest);
     }
     let mut controlled = Vec::new();
     for (k, (s, &target)) in at_delta.iter().zip(&a.at_delta).enumerate() {
@@ -284,7 +292,10 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
             bk_profile.buckle_position()
         );
         if let Some((_, gamma, delta0)) = fit {
-            println!("  fit E = E₀ + ½Γ(Δ−Δ₀)²: Γ = {gamma:.4e}, Δ₀ = {delta0:.4e}");
+            println!(
+                "  fit E = E₀ + ½Γ(Δ−Δ₀)²: Γ = {gamma:.4e}, Δ₀ = {delta0:.4e}, rms residual {:.2e} E₀",
+                summary["fit_rms_relative"].as_f64().unwrap_or(f64::NAN)
+            );
         }
         for s in &at_delta {
             println!(
