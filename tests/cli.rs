@@ -122,3 +122,23 @@ fn a_failed_continuation_still_writes_the_target_mesh_state() {
     assert_eq!(j["converged"], false);
     assert_eq!(j["resolution"], 4);
 }
+
+#[test]
+fn thin_sheets_start_from_a_relaxed_thicker_one_and_land_lower() {
+    // Below λ = 8e-6 relax starts from the ridge relaxed at 2.2λ (thickness continuation). On the
+    // coarsest mesh at λ = 7e-6 the direct start falls into a metastable state (E ≈ 66.7); the
+    // continued one reaches the lower minimum (≈ 53.1). Both are certified.
+    let energy = |extra: &[&str], name: &str| {
+        let out = tmp(name);
+        let mut args = vec!["relax", "--lambda", "7e-6", "--resolution", "1", "--json", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let r = ridgesim(&args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+        assert_eq!(j["stable"], true);
+        j["energy"]["total"].as_f64().unwrap()
+    };
+    let continued = energy(&[], "thin-continued");
+    let direct = energy(&["--no-continuation"], "thin-direct");
+    assert!(continued < 0.9 * direct, "continued {continued} vs direct {direct}");
+}

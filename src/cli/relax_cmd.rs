@@ -24,7 +24,7 @@ pub struct RelaxArgs {
     /// (the plain sharp fold), or both (relax from each, keep the lower certified minimum).
     #[arg(long, default_value = "outward")]
     pub start: String,
-    /// Relax directly on the target mesh (no coarse-mesh continuation).
+    /// Relax directly from the start guess (no coarse-mesh or thickness continuation).
     #[arg(long)]
     pub no_continuation: bool,
     /// Output directory: summary.json and sheet.vtu.
