@@ -40,11 +40,14 @@ pub struct RelaxArgs {
     #[arg(long)]
     pub sweep: bool,
     /// λ values of the study (comma separated).
-    #[arg(long, value_delimiter = ',', default_value = "1.25e-3,4e-4,1.25e-4,4e-5,1.77e-5")]
+    #[arg(long, value_delimiter = ',', default_value = "1.25e-3,4e-4,1.25e-4,4e-5,1.77e-5,5e-6,1e-6")]
     pub lambdas: Vec<f64>,
     /// In the study, skip the refinement column.
     #[arg(long)]
     pub no_refine: bool,
+    /// In the study, reuse the rows already in OUT/sweep.json (same configuration and method).
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// Where a relaxation starts.
@@ -313,24 +316,95 @@ pub fn power_fit(lambdas: &[f64], energies: &[f64]) -> (f64, f64) {
     ((my - b * mx).exp(), b)
 }
 
+const SWEEP_COLUMNS: [&str; 16] = [
+    "lambda",
+    "resolution",
+    "nodes",
+    "energy_total",
+    "energy_bending",
+    "energy_stretching",
+    "bending_to_stretching",
+    "vertex_distance",
+    "inset_a",
+    "inset_b",
+    "iterations",
+    "seconds",
+    "stable",
+    "refined_resolution",
+    "refined_energy",
+    "refinement_change",
+];
+
+fn sweep_csv(rows: &[serde_json::Value]) -> String {
+    let mut csv = SWEEP_COLUMNS.join(",") + "\n";
+    for r in rows {
+        csv += &SWEEP_COLUMNS.iter().map(|k| r["csv"][k].to_string()).collect::<Vec<_>>().join(",");
+        csv += "\n";
+    }
+    csv
+}
+
+/// The study's summary over the rows done so far: rows, the fit E ∝ λ^b, the paper-range fit.
+fn sweep_summary(base: &RidgeConfig, method: Method, rows: &[serde_json::Value]) -> serde_json::Value {
+    let ls: Vec<f64> = rows.iter().map(|r| r["lambda"].as_f64().unwrap_or(f64::NAN)).collect();
+    let es: Vec<f64> = rows.iter().map(|r| r["energy"]["total"].as_f64().unwrap_or(f64::NAN)).collect();
+    let insets: Vec<f64> = rows.iter().map(|r| r["observables"]["insets"][0].as_f64().unwrap_or(f64::NAN)).collect();
+    let (prefactor, b) = power_fit(&ls, &es);
+    let (_, b_inset) = power_fit(&ls, &insets);
+    // The paper's range, λ ≥ 1.77e-5, fitted on its own too (thinner points extend the study).
+    let paper: Vec<usize> = (0..ls.len()).filter(|&i| ls[i] >= PAPER_THINNEST * (1.0 - 1e-9)).collect();
+    let paper_fit = (paper.len() >= 2 && paper.len() < ls.len()).then(|| {
+        let (p, b) = power_fit(&paper.iter().map(|&i| ls[i]).collect::<Vec<_>>(), &paper.iter().map(|&i| es[i]).collect::<Vec<_>>());
+        serde_json::json!({ "prefactor": p, "exponent_b": b, "lambda_min": PAPER_THINNEST })
+    });
+    serde_json::json!({
+        "ridgesim_version": super::VERSION,
+        "config": base,
+        "method": method,
+        "rows": rows,
+        "fit": { "prefactor": prefactor, "exponent_b": b, "paper_b": -0.32, "theory_b": -1.0 / 3.0, "inset_exponent": b_inset },
+        "fit_paper_range": paper_fit,
+    })
+}
+
+/// Resting-ridge study. Rows are written after every λ (sweep.csv, sweep.json), and `--resume`
+/// reuses the rows of an earlier run into the same directory with the same configuration.
 fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSettings, start: Start) -> Result<(), CliError> {
-    let mut rows = Vec::new();
-    let mut csv = String::from(
-        "lambda,resolution,nodes,energy_total,energy_bending,energy_stretching,bending_to_stretching,vertex_distance,inset_a,inset_b,iterations,seconds,stable,refined_resolution,refined_energy,refinement_change\n",
-    );
+    let earlier: Vec<serde_json::Value> = if a.resume {
+        std::fs::read_to_string(a.out.join("sweep.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .filter(|j| j["config"] == serde_json::json!(base) && j["method"] == serde_json::json!(method))
+            .and_then(|j| j["rows"].as_array().cloned())
+            .unwrap_or_default()
+    } else {
+        Vec::new()
+    };
+    let mut rows: Vec<serde_json::Value> = Vec::new();
     for &lambda in &a.lambdas {
+        let done =
+            earlier.iter().find(|r| r["lambda"].as_f64() == Some(lambda) && (r["refined_resolution"].as_u64() == Some(0)) == a.no_refine);
+        if let Some(r) = done {
+            if !a.quiet && !a.json {
+                eprintln!("  λ = {lambda:.3e}: resumed from {}", a.out.join("sweep.json").display());
+            }
+            rows.push(r.clone());
+            continue;
+        }
         let config = RidgeConfig { lambda, ..base };
         config.validate()?;
         let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
         let m = relax(&ridge, method, settings, start, !a.no_continuation).map_err(|e| CliError::Failed(format!("λ = {lambda:e}: {e}")))?;
         let x = ridge.model.sheet.positions(&m.q);
         let obs = crate::observe::ridge_observables(&ridge, &x);
+        // The refinement column: the same state on the next finer mesh (started from this one,
+        // interpolated, so that both columns follow the same branch of the multistable rest).
         let (rres, renergy) = if a.no_refine {
             (0, f64::NAN)
         } else {
             let fine = RidgeConfig { resolution: config.resolution + 1, ..config };
             let fr = fine.build().map_err(|e| CliError::Input(e.to_string()))?;
-            let fm = relax(&fr, method, settings, start, !a.no_continuation)
+            let fm = relax_from(&fr, &fr.interpolate_from(&ridge, &m.q), method, settings)
                 .map_err(|e| CliError::Failed(format!("λ = {lambda:e} refined: {e}")))?;
             (fine.resolution, fm.energies.total)
         };
@@ -346,42 +420,28 @@ fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSetti
                 change * 100.0
             );
         }
-        csv += &format!(
-            "{lambda:e},{},{},{},{},{},{},{},{},{},{},{},{},{rres},{renergy},{change}\n",
-            config.resolution,
-            ridge.model.sheet.n_nodes(),
-            e.total,
-            e.bending,
-            e.stretching,
-            e.bending / e.stretching,
-            obs.vertex_distance,
-            obs.insets[0],
-            obs.insets[1],
-            m.iterations,
-            m.seconds,
-            m.stable
-        );
-        rows.push(serde_json::json!({"lambda": lambda, "energy": e, "observables": obs, "iterations": m.iterations, "seconds": m.seconds, "stable": m.stable, "refined_resolution": rres, "refined_energy": renergy, "refinement_change": change}));
+        let csv = serde_json::json!({
+            "lambda": lambda, "resolution": config.resolution, "nodes": ridge.model.sheet.n_nodes(), "energy_total": e.total,
+            "energy_bending": e.bending, "energy_stretching": e.stretching, "bending_to_stretching": e.bending / e.stretching,
+            "vertex_distance": obs.vertex_distance, "inset_a": obs.insets[0], "inset_b": obs.insets[1], "iterations": m.iterations,
+            "seconds": m.seconds, "stable": m.stable, "refined_resolution": rres, "refined_energy": renergy, "refinement_change": change,
+        });
+        rows.push(serde_json::json!({"lambda": lambda, "energy": e, "observables": obs, "iterations": m.iterations, "seconds": m.seconds, "stable": m.stable, "refined_resolution": rres, "refined_energy": renergy, "refinement_change": change, "csv": csv}));
+        // Written after every λ: an interrupted study keeps what it has (--resume goes on).
+        super::write_file(&a.out.join("sweep.csv"), &sweep_csv(&rows))?;
+        super::write_file(
+            &a.out.join("sweep.json"),
+            &serde_json::to_string_pretty(&sweep_summary(&base, method, &rows)).unwrap_or_default(),
+        )?;
     }
-    let ls: Vec<f64> = a.lambdas.clone();
-    let es: Vec<f64> = rows.iter().map(|r| r["energy"]["total"].as_f64().unwrap_or(f64::NAN)).collect();
-    let insets: Vec<f64> = rows.iter().map(|r| r["observables"]["insets"][0].as_f64().unwrap_or(f64::NAN)).collect();
-    let (prefactor, b) = power_fit(&ls, &es);
-    let (_, b_inset) = power_fit(&ls, &insets);
-    // The paper's range, λ ≥ 1.77e-5, fitted on its own too (thinner points extend the study).
-    let paper: Vec<usize> = (0..ls.len()).filter(|&i| ls[i] >= PAPER_THINNEST * (1.0 - 1e-9)).collect();
-    let paper_fit = (paper.len() >= 2 && paper.len() < ls.len()).then(|| {
-        let (p, b) = power_fit(&paper.iter().map(|&i| ls[i]).collect::<Vec<_>>(), &paper.iter().map(|&i| es[i]).collect::<Vec<_>>());
-        serde_json::json!({ "prefactor": p, "exponent_b": b, "lambda_min": PAPER_THINNEST })
-    });
-    let summary = serde_json::json!({
-        "ridgesim_version": super::VERSION,
-        "config": base,
-        "method": method,
-        "rows": rows,
-        "fit": { "prefactor": prefactor, "exponent_b": b, "paper_b": -0.32, "theory_b": -1.0 / 3.0, "inset_exponent": b_inset },
-        "fit_paper_range": paper_fit,
-    });
+    let summary = sweep_summary(&base, method, &rows);
+    let csv = sweep_csv(&rows);
+    let (prefactor, b, b_inset) = (
+        summary["fit"]["prefactor"].as_f64().unwrap_or(f64::NAN),
+        summary["fit"]["exponent_b"].as_f64().unwrap_or(f64::NAN),
+        summary["fit"]["inset_exponent"].as_f64().unwrap_or(f64::NAN),
+    );
+    let paper_fit = summary["fit_paper_range"].as_object().cloned();
     super::write_file(&a.out.join("sweep.csv"), &csv)?;
     super::write_file(&a.out.join("sweep.json"), &serde_json::to_string_pretty(&summary).unwrap_or_default())?;
     if a.json {
