@@ -142,3 +142,23 @@ fn thin_sheets_start_from_a_relaxed_thicker_one_and_land_lower() {
     let direct = energy(&["--no-continuation"], "thin-direct");
     assert!(continued < 0.9 * direct, "continued {continued} vs direct {direct}");
 }
+
+#[test]
+fn an_interrupted_sweep_resumes_from_its_written_rows() {
+    let out = tmp("sweep-resume");
+    let o = out.to_str().unwrap();
+    let first = ridgesim(&["relax", "--sweep", "--resolution", "1", "--lambdas", "1e-3", "--no-refine", "--out", o]);
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    let row = |text: &str| -> serde_json::Value { serde_json::from_str::<serde_json::Value>(text).unwrap()["rows"][0].clone() };
+    let before = row(&std::fs::read_to_string(out.join("sweep.json")).unwrap());
+    // Extended by a second λ with --resume: the first row is reused as it was, the second computed.
+    let second = ridgesim(&["relax", "--sweep", "--resolution", "1", "--lambdas", "1e-3,3e-4", "--no-refine", "--resume", "--out", o]);
+    assert!(second.status.success(), "{}", String::from_utf8_lossy(&second.stderr));
+    assert!(String::from_utf8_lossy(&second.stderr).contains("resumed"));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(j["rows"].as_array().unwrap().len(), 2);
+    assert_eq!(j["rows"][0], before);
+    assert!(j["fit"]["exponent_b"].as_f64().unwrap() < 0.0);
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3);
+}
