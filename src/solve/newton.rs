@@ -311,7 +311,8 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
     })
 }
 
-fn partial(q: Vec<f64>, e: Energies, gn: f64, iterations: usize, start: Instant, history: Vec<IterationRecord>) -> Minimized {
+/// An unconverged state, for the errors that carry the last state reached.
+pub(crate) fn partial(q: Vec<f64>, e: Energies, gn: f64, iterations: usize, start: Instant, history: Vec<IterationRecord>) -> Minimized {
     Minimized {
         q,
         energies: e,

@@ -11,7 +11,7 @@
 //! iteration; rejected steps reuse it with a smaller radius.
 
 use super::ldlt::SparseLdlt;
-use super::newton::{Certificate, certify_or_escape, diagonal_scale, factorize_positive};
+use super::newton::{Certificate, certify_or_escape, diagonal_scale, factorize_positive, partial};
 use super::{IterationRecord, MinimizeError, Minimized, SolveSettings, StopReason, dot, norm};
 use crate::energy::{HessianKind, Model};
 use std::time::Instant;
@@ -201,18 +201,7 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, tr: &TrustS
             return Err(MinimizeError::LineSearch {
                 iteration,
                 gradient_norm: gn,
-                state: Box::new(Minimized {
-                    q,
-                    energies: e,
-                    gradient_norm: gn,
-                    iterations: iteration,
-                    last_energy_change: f64::NAN,
-                    stable: false,
-                    negative_eigenvalues: 0,
-                    reason: StopReason::NotConverged,
-                    seconds: start.elapsed().as_secs_f64(),
-                    history,
-                }),
+                state: Box::new(partial(q, e, gn, iteration, start, history)),
             });
         };
         last_change = et.total - e.total;
@@ -228,17 +217,6 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, tr: &TrustS
     Err(MinimizeError::MaxIterations {
         iterations: settings.max_iterations,
         gradient_norm: gn,
-        state: Box::new(Minimized {
-            q,
-            energies: e,
-            gradient_norm: gn,
-            iterations: settings.max_iterations,
-            last_energy_change: f64::NAN,
-            stable: false,
-            negative_eigenvalues: 0,
-            reason: StopReason::NotConverged,
-            seconds: start.elapsed().as_secs_f64(),
-            history,
-        }),
+        state: Box::new(partial(q, e, gn, settings.max_iterations, start, history)),
     })
 }
