@@ -162,3 +162,17 @@ fn an_interrupted_sweep_resumes_from_its_written_rows() {
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3);
 }
+
+#[test]
+fn the_default_resolution_follows_lambda_below_5e_6() {
+    // 4 over the paper's range and down to 5e-6, then finer (6 at 1e-6) so the mesh stays
+    // converged to 1% (measured: the mesh error falls like N⁻², its prefactor grows like λ^−0.86).
+    for (lambda, n) in [(1e-2, 4), (1.25e-3, 4), (1.77e-5, 4), (5e-6, 4), (2e-6, 5), (1e-6, 6)] {
+        assert_eq!(ridgesim::default_resolution(lambda), n, "λ = {lambda}");
+    }
+    let out = tmp("auto-resolution");
+    let r = ridgesim(&["mesh", "--lambda", "1e-6", "--json", "--out", out.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(j["config"]["resolution"].as_u64().or(j["resolution"].as_u64()), Some(6), "{j}");
+}

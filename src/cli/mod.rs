@@ -98,8 +98,10 @@ pub struct RidgeArgs {
     #[arg(long, default_value = "short")]
     pub flanks: String,
     /// Mesh resolution knob N ≥ 1 (1 = coarsest usable mesh).
-    #[arg(long, default_value_t = crate::DEFAULT_RESOLUTION, allow_hyphen_values = true)]
-    pub resolution: u32,
+    /// Default: 4, finer below λ = 5e-6 (⌈4 (5e-6/λ)^0.18⌉, 6 at λ = 1e-6) so that the mesh stays
+    /// converged to 1%.
+    #[arg(long, allow_hyphen_values = true)]
+    pub resolution: Option<u32>,
     /// Poisson ratio of the stretching energy.
     #[arg(long, default_value_t = 1.0 / 3.0, allow_hyphen_values = true)]
     pub nu: f64,
@@ -109,13 +111,18 @@ pub struct RidgeArgs {
 }
 
 impl RidgeArgs {
+    /// The resolution at thickness λ: the one asked for, or the default for λ.
+    pub fn resolution_for(&self, lambda: f64) -> u32 {
+        self.resolution.unwrap_or_else(|| crate::default_resolution(lambda))
+    }
+
     pub fn config(&self) -> Result<crate::config::RidgeConfig, CliError> {
         let flanks: crate::geometry::Flanks = self.flanks.parse().map_err(|e: crate::error::InputError| CliError::Input(e.to_string()))?;
         let c = crate::config::RidgeConfig {
             lambda: self.lambda,
             dihedral_deg: self.dihedral,
             flanks,
-            resolution: self.resolution,
+            resolution: self.resolution_for(self.lambda),
             nu: self.nu,
             nu_b: self.nu_b,
         };

@@ -391,7 +391,7 @@ fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSetti
             rows.push(r.clone());
             continue;
         }
-        let config = RidgeConfig { lambda, ..base };
+        let config = RidgeConfig { lambda, resolution: a.ridge.resolution_for(lambda), ..base };
         config.validate()?;
         let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
         let m = relax(&ridge, method, settings, start, !a.no_continuation).map_err(|e| CliError::Failed(format!("λ = {lambda:e}: {e}")))?;
