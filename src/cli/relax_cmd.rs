@@ -81,6 +81,29 @@ fn relax_from(ridge: &Ridge, q0: &[f64], method: Method, settings: &SolveSetting
 /// The thinnest sheet of the paper's study (its fit range ends here).
 pub const PAPER_THINNEST: f64 = 1.77e-5;
 
+/// Finish on `ridge` from a relaxation of `other` (same geometry, another mesh or thickness),
+/// interpolated. A first run that stopped short still gives a good start: its last state is used.
+/// Iterations and time of both runs add up.
+fn finish_from(
+    ridge: &Ridge,
+    other: &Ridge,
+    first: Result<Minimized, MinimizeError>,
+    method: Method,
+    settings: &SolveSettings,
+) -> Result<Minimized, MinimizeError> {
+    let first = match first {
+        Ok(f) => f,
+        Err(e) => match e.last_state() {
+            Some(s) => s.clone(),
+            None => return Err(e),
+        },
+    };
+    let mut m = relax_from(ridge, &ridge.interpolate_from(other, &first.q), method, settings)?;
+    m.iterations += first.iterations;
+    m.seconds += first.seconds;
+    Ok(m)
+}
+
 /// Below this λ the default relaxation starts from a relaxed thicker sheet.
 pub const LAMBDA_CONTINUATION_BELOW: f64 = 8e-6;
 /// Ratio of successive thicknesses in that continuation.
@@ -102,40 +125,18 @@ pub fn relax(
     match start {
         Start::Outward if continuation && newton_like && ridge.config.lambda < LAMBDA_CONTINUATION_BELOW => {
             // Thickness continuation: start from the resting ridge relaxed at λ × LAMBDA_STEP
-            // (recursively), interpolated onto this mesh. From the
-            // guess alone Newton crawls along the soft flank modes for hundreds of iterations
-            // at λ ≲ 5e-6.
+            // (recursively), interpolated onto this mesh. From the guess alone Newton crawls along
+            // the soft flank modes for hundreds of iterations at λ ≲ 5e-6.
             let thick_config = RidgeConfig { lambda: ridge.config.lambda * LAMBDA_STEP, ..ridge.config };
             let thick = thick_config.build().map_err(|e| MinimizeError::Linear(format!("thicker sheet: {e}")))?;
-            let t = match relax(&thick, method, settings, start, continuation) {
-                Ok(t) => t,
-                Err(e) => match e.last_state() {
-                    Some(s) => s.clone(),
-                    None => return Err(e),
-                },
-            };
-            let mut thin = relax_from(ridge, &ridge.interpolate_from(&thick, &t.q), method, settings)?;
-            thin.iterations += t.iterations;
-            thin.seconds += t.seconds;
-            Ok(thin)
+            finish_from(ridge, &thick, relax(&thick, method, settings, start, continuation), method, settings)
         }
         Start::Outward if continuation && newton_like && ridge.config.resolution > 2 => {
             // Mesh continuation: relax on a coarser mesh first (cheap factorisations), then
             // finish on this one from the interpolated state.
             let coarse_config = RidgeConfig { resolution: (ridge.config.resolution / 2).max(1), ..ridge.config };
             let coarse = coarse_config.build().map_err(|e| MinimizeError::Linear(format!("coarse mesh: {e}")))?;
-            // A coarse run that stops short still gives a good start: its last state is used.
-            let c = match relax_from(&coarse, &coarse.rest_guess(), method, settings) {
-                Ok(c) => c,
-                Err(e) => match e.last_state() {
-                    Some(s) => s.clone(),
-                    None => return Err(e),
-                },
-            };
-            let mut fine = relax_from(ridge, &ridge.interpolate_from(&coarse, &c.q), method, settings)?;
-            fine.iterations += c.iterations;
-            fine.seconds += c.seconds;
-            Ok(fine)
+            finish_from(ridge, &coarse, relax_from(&coarse, &coarse.rest_guess(), method, settings), method, settings)
         }
         Start::Outward => relax_from(ridge, &ridge.rest_guess(), method, settings),
         Start::Sharp => relax_from(ridge, &vec![0.0; ridge.model.n_dofs()], method, settings),
