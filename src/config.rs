@@ -51,7 +51,7 @@ impl RidgeConfig {
         Ok(())
     }
 
-    pub fn build(&self) -> Result<Ridge, Box<dyn std::error::Error>> {
+    pub fn build(&self) -> Result<Ridge, crate::Error> {
         self.validate()?;
         let geometry = RidgeGeometry::new(self.dihedral_deg, self.flanks)?;
         let mesh = self.mesh_spec().build()?;

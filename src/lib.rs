@@ -5,6 +5,7 @@ pub mod cli;
 pub mod config;
 pub mod energy;
 pub mod error;
+pub use error::{Error, ErrorClass};
 pub mod experiment;
 pub mod geometry;
 pub mod io;

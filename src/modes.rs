@@ -235,6 +235,16 @@ impl std::fmt::Display for ModeError {
 }
 impl std::error::Error for ModeError {}
 
+impl ModeError {
+    /// Bad settings are input errors; everything else is a failed computation.
+    pub fn class(&self) -> crate::error::ErrorClass {
+        match self {
+            ModeError::Input(_) => crate::error::ErrorClass::Input,
+            _ => crate::error::ErrorClass::Computation,
+        }
+    }
+}
+
 impl From<LdltError> for ModeError {
     fn from(e: LdltError) -> Self {
         ModeError::Linear(e.to_string())

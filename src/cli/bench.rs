@@ -59,7 +59,7 @@ pub fn run(a: BenchArgs) -> Result<(), CliError> {
     }
     let config = a.ridge.config()?;
     let t0 = Instant::now();
-    let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+    let ridge = config.build()?;
     let setup = t0.elapsed().as_secs_f64();
     let model = &ridge.model;
     let n = model.n_dofs();
@@ -129,7 +129,7 @@ fn solvers(a: &BenchArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
     let time_limit = a.time_limit.unwrap_or(300.0);
     crate::error::positive("time-limit", time_limit)?;
-    let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+    let ridge = config.build()?;
     let q0 = ridge.rest_guess();
     let newton = crate::solve::newton::minimize(&ridge.model, &q0, &SolveSettings::default(), &Default::default())
         .map_err(|e| CliError::Failed(format!("newton: {e}")))?;
@@ -196,10 +196,10 @@ fn modes(a: &BenchArgs) -> Result<(), CliError> {
     let time_limit = a.time_limit.unwrap_or(60.0);
     crate::error::positive("time-limit", time_limit)?;
     if !(1..=200).contains(&a.count) {
-        return Err(CliError::Input(format!("invalid --count: got {}, allowed 1 ≤ count ≤ 200", a.count)));
+        return Err(CliError::Input(crate::error::InputError::new("count", format!("got {}, allowed 1 ≤ count ≤ 200", a.count))));
     }
     let metric: Metric = a.metric.parse()?;
-    let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+    let ridge = config.build()?;
     let model = &ridge.model;
     let relax = crate::solve::newton::minimize(model, &ridge.rest_guess(), &SolveSettings::default(), &Default::default())
         .map_err(|e| CliError::Failed(format!("newton: {e}")))?;

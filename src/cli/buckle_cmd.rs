@@ -109,14 +109,14 @@ fn step_csv_row(s: &LoadStep, modes: usize) -> String {
 pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
     if !(a.growth.is_finite() && a.growth > 1.0 && a.growth <= 100.0) {
-        return Err(CliError::Input(format!("invalid --growth: got {}, allowed 1 < growth ≤ 100", a.growth)));
+        return Err(CliError::Input(crate::error::InputError::new("growth", format!("got {}, allowed 1 < growth ≤ 100", a.growth))));
     }
     crate::error::positive("threshold-tolerance", a.threshold_tolerance)?;
     crate::error::in_range("imperfection", a.imperfection, 0.0, 0.1)?;
     if a.modes > 64 {
-        return Err(CliError::Input(format!("invalid --modes: got {}, allowed 0 ≤ modes ≤ 64", a.modes)));
+        return Err(CliError::Input(crate::error::InputError::new("modes", format!("got {}, allowed 0 ≤ modes ≤ 64", a.modes))));
     }
-    let mut ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+    let mut ridge = config.build()?;
     let load = LoadSettings {
         growth: a.growth,
         threshold_tolerance: a.threshold_tolerance,

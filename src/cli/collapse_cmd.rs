@@ -37,10 +37,10 @@ pub struct CollapseArgs {
 pub fn run(a: CollapseArgs) -> Result<(), CliError> {
     let base = a.ridge.config()?;
     if a.lambdas.is_empty() || a.scaled.is_empty() {
-        return Err(CliError::Input("invalid --lambdas/--scaled: at least one value each".into()));
+        return Err(CliError::Input(crate::error::InputError::new("lambdas", "give at least one value each to --lambdas and --scaled")));
     }
     for &l in &a.lambdas {
-        crate::config::RidgeConfig { lambda: l, ..base }.validate().map_err(|e| CliError::Input(format!("--lambdas: {e}")))?;
+        crate::config::RidgeConfig { lambda: l, ..base }.validate().map_err(|e| crate::error::InputError::new("lambdas", e.message))?;
     }
     for &s in &a.scaled {
         crate::error::in_range("scaled", s, 1e-6, 10.0)?;

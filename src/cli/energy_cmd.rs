@@ -32,16 +32,16 @@ pub fn run(a: EnergyArgs) -> Result<(), CliError> {
     let name = a.mesh.display().to_string();
     let field = vtu
         .point_array("material")
-        .ok_or_else(|| CliError::Input(format!("{name}: no point field 'material' (2 components: the material coordinates)")))?;
+        .ok_or_else(|| CliError::Input(crate::error::InputError::new("mesh", format!("{name}: no point field 'material' (2 components: the material coordinates)"))))?;
     if field.components != 2 {
-        return Err(CliError::Input(format!("{name}: point field 'material' has {} components, expected 2", field.components)));
+        return Err(CliError::Input(crate::error::InputError::new("mesh", format!("{name}: point field 'material' has {} components, expected 2", field.components))));
     }
     let material_xy: Vec<[f64; 2]> = field.values.chunks(2).map(|c| [c[0], c[1]]).collect();
     if material_xy.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
-        return Err(CliError::Input(format!("{name}: point field 'material' has a non-finite value")));
+        return Err(CliError::Input(crate::error::InputError::new("mesh", format!("{name}: point field 'material' has a non-finite value"))));
     }
     let mesh = Mesh { material: material_xy, triangles: vtu.triangles.clone() };
-    let sheet = Sheet::new(mesh, vtu.points.clone(), vec![], &|_, _| None).map_err(|e| CliError::Input(format!("{name}: {e}")))?;
+    let sheet = Sheet::new(mesh, vtu.points.clone(), vec![], &|_, _| None).map_err(|e| CliError::Input(crate::error::InputError::new("mesh", format!("{name}: {e}"))))?;
     let model = Model::new(sheet, material);
     let q = vec![0.0; model.n_dofs()];
     let mut g = vec![0.0; model.n_dofs()];

@@ -18,7 +18,7 @@ pub struct MeshArgs {
 
 pub fn run(a: MeshArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
-    let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+    let ridge = config.build()?;
     let sheet = &ridge.model.sheet;
     let q = ridge.mesh.mesh.quality();
     let h = crate::mesh::thickness(config.lambda, config.nu);

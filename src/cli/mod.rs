@@ -48,17 +48,12 @@ pub enum Command {
     Bench(bench::BenchArgs),
 }
 
-/// What a command can fail with: bad input (exit 2) or a failed computation (exit 1).
-#[derive(Debug)]
-pub enum CliError {
-    Input(String),
-    Failed(String),
-}
+/// What a command can fail with: the library's error, whose class decides the exit code.
+pub type CliError = crate::Error;
 
-impl<E: std::error::Error> From<E> for CliError {
-    fn from(e: E) -> Self {
-        CliError::Input(e.to_string())
-    }
+/// The exit code of an error: the one place where failure classes become exit codes.
+pub fn exit_code(e: &crate::Error) -> u8 {
+    e.class().exit_code()
 }
 
 pub fn main() -> ExitCode {
@@ -74,13 +69,9 @@ pub fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(CliError::Input(m)) => {
-            eprintln!("error: {m}");
-            ExitCode::from(2)
-        }
-        Err(CliError::Failed(m)) => {
-            eprintln!("error: {m}");
-            ExitCode::from(1)
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(exit_code(&e))
         }
     }
 }
@@ -117,7 +108,7 @@ impl RidgeArgs {
     }
 
     pub fn config(&self) -> Result<crate::config::RidgeConfig, CliError> {
-        let flanks: crate::geometry::Flanks = self.flanks.parse().map_err(|e: crate::error::InputError| CliError::Input(e.to_string()))?;
+        let flanks: crate::geometry::Flanks = self.flanks.parse()?;
         let c = crate::config::RidgeConfig {
             lambda: self.lambda,
             dihedral_deg: self.dihedral,
@@ -126,7 +117,7 @@ impl RidgeArgs {
             nu: self.nu,
             nu_b: self.nu_b,
         };
-        c.validate().map_err(|e| CliError::Input(e.to_string()))?;
+        c.validate()?;
         Ok(c)
     }
 }
@@ -138,5 +129,5 @@ pub fn print_json(v: &serde_json::Value) {
 
 /// Write a result file atomically (temp file, then rename); a failure names the file.
 pub fn write_file(path: &std::path::Path, text: &str) -> Result<(), CliError> {
-    crate::io::write_atomic(path, text.as_bytes()).map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))
+    crate::io::write_atomic(path, text.as_bytes()).map_err(|e| crate::Error::io(path, e))
 }

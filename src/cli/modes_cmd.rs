@@ -164,10 +164,10 @@ pub fn equilibrium(ridge: &mut Ridge, target: Target, solve: &SolveSettings, gro
                 // Δ(C_P) is steep near the goal: the closer of the two ends.
                 Some((hm, hs, hd)) if (d0 - hd - goal).abs() < (d0 - lo_d - goal).abs() => Ok(done(hm, hi, hd, hs, false, solves.get())),
                 Some(_) => Ok(done(lo_state, lo, lo_d, lo_strain, false, solves.get())),
-                None => Err(CliError::Input(format!(
-                    "invalid --delta: got {goal}, but the ridge buckles first, at Δ_c ≈ {:.5e} (C_P ≈ {lo:.4e}); ask for a smaller Δ",
+                None => Err(CliError::Input(crate::error::InputError::new("delta", format!(
+                    "got {goal}, but the ridge buckles first, at Δ_c ≈ {:.5e} (C_P ≈ {lo:.4e}); ask for a smaller Δ",
                     d0 - lo_d
-                ))),
+                )))),
             };
         }
         buckled |= collapsed;
@@ -184,7 +184,7 @@ pub fn equilibrium(ridge: &mut Ridge, target: Target, solve: &SolveSettings, gro
 
 fn mode_error(e: ModeError) -> CliError {
     match e {
-        ModeError::Input(e) => CliError::Input(e.to_string()),
+        ModeError::Input(e) => CliError::Input(e),
         e => CliError::Failed(e.to_string()),
     }
 }
@@ -217,7 +217,7 @@ pub fn mode_rows(ridge: &Ridge, q: &[f64], modes: &Modes) -> Vec<(serde_json::Va
 pub fn run(a: ModesArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
     if !(1..=200).contains(&a.count) {
-        return Err(CliError::Input(format!("invalid --count: got {}, allowed 1 ≤ count ≤ 200", a.count)));
+        return Err(CliError::Input(crate::error::InputError::new("count", format!("got {}, allowed 1 ≤ count ≤ 200", a.count))));
     }
     let metric: Metric = a.metric.parse()?;
     let method: EigenMethod = a.method.parse()?;
@@ -225,28 +225,28 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
         (Some(c), None) => Target::Load(crate::error::in_range("load", c, 0.0, 1e30)?),
         (None, Some(d)) => Target::Delta(crate::error::in_range("delta", d, 0.0, 0.5)?),
         (None, None) => Target::Rest,
-        (Some(_), Some(_)) => return Err(CliError::Input("invalid --delta: give --load or --delta, not both".into())),
+        (Some(_), Some(_)) => return Err(CliError::Input(crate::error::InputError::new("delta", "give --load or --delta, not both"))),
     };
     if let Target::Delta(d) = target
         && d <= 0.0
     {
-        return Err(CliError::Input(format!("invalid --delta: got {d}, must be > 0 (Δ = 0 is the resting ridge)")));
+        return Err(CliError::Input(crate::error::InputError::new("delta", format!("got {d}, must be > 0 (Δ = 0 is the resting ridge)"))));
     }
     if !(a.growth.is_finite() && a.growth > 1.0 && a.growth <= 100.0) {
-        return Err(CliError::Input(format!("invalid --growth: got {}, allowed 1 < growth ≤ 100", a.growth)));
+        return Err(CliError::Input(crate::error::InputError::new("growth", format!("got {}, allowed 1 < growth ≤ 100", a.growth))));
     }
     let settings = ModeSettings { count: a.count as usize, metric, method, shift: a.shift, time_limit: a.time_limit, ..Default::default() };
     settings.validate()?;
-    let mut ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+    let mut ridge = config.build()?;
     if settings.count > ridge.model.n_dofs() {
-        return Err(CliError::Input(format!("invalid --count: got {}, the mesh has {} dofs", settings.count, ridge.model.n_dofs())));
+        return Err(CliError::Input(crate::error::InputError::new("count", format!("got {}, the mesh has {} dofs", settings.count, ridge.model.n_dofs()))));
     }
     if method == EigenMethod::Dense && ridge.model.n_dofs() > crate::modes::MAX_DENSE_DOFS {
-        return Err(CliError::Input(format!(
-            "invalid --method: dense needs at most {} dofs, this mesh has {}; use --method sparse or a coarser --resolution",
+        return Err(CliError::Input(crate::error::InputError::new("method", format!(
+            "dense needs at most {} dofs, this mesh has {}; use --method sparse or a coarser --resolution",
             crate::modes::MAX_DENSE_DOFS,
             ridge.model.n_dofs()
-        )));
+        ))));
     }
     let show = !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
     if show {

@@ -249,7 +249,7 @@ pub fn run(a: RelaxArgs) -> Result<(), CliError> {
     if a.sweep {
         return sweep(&a, config, method, &settings, start);
     }
-    let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+    let ridge = config.build()?;
     let (m, converged, err) = match relax(&ridge, method, &settings, start, !a.no_continuation) {
         Ok(m) => (m, true, None),
         Err(e) => match e.last_state() {
@@ -394,7 +394,7 @@ fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSetti
         }
         let config = RidgeConfig { lambda, resolution: a.ridge.resolution_for(lambda), ..base };
         config.validate()?;
-        let ridge = config.build().map_err(|e| CliError::Input(e.to_string()))?;
+        let ridge = config.build()?;
         let m = relax(&ridge, method, settings, start, !a.no_continuation).map_err(|e| CliError::Failed(format!("λ = {lambda:e}: {e}")))?;
         let x = ridge.model.sheet.positions(&m.q);
         let obs = crate::observe::ridge_observables(&ridge, &x);
@@ -404,7 +404,7 @@ fn sweep(a: &RelaxArgs, base: RidgeConfig, method: Method, settings: &SolveSetti
             (0, f64::NAN)
         } else {
             let fine = RidgeConfig { resolution: config.resolution + 1, ..config };
-            let fr = fine.build().map_err(|e| CliError::Input(e.to_string()))?;
+            let fr = fine.build()?;
             let fm = relax_from(&fr, &fr.interpolate_from(&ridge, &m.q), method, settings)
                 .map_err(|e| CliError::Failed(format!("λ = {lambda:e} refined: {e}")))?;
             (fine.resolution, fm.energies.total)

@@ -69,6 +69,16 @@ impl fmt::Display for VtuError {
 
 impl std::error::Error for VtuError {}
 
+impl VtuError {
+    /// A file that cannot be read or written is an I/O failure; unusable content is bad input.
+    pub fn class(&self) -> crate::error::ErrorClass {
+        match self {
+            VtuError::Io(_) => crate::error::ErrorClass::Io,
+            VtuError::Parse { .. } => crate::error::ErrorClass::Input,
+        }
+    }
+}
+
 /// VTK cell type id of a linear triangle.
 const VTK_TRIANGLE: usize = 5;
 /// Prefix of metadata comments.
