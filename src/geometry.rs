@@ -8,7 +8,7 @@ use crate::error::InputError;
 use crate::vec3::{Vec3, cross, dot, normalize, sub};
 
 /// Flank length: the paper's default square sheet, or the kite of paper §4.4.2.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Flanks {
     Short,

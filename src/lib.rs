@@ -1,6 +1,31 @@
-//! ridgesim: stretching ridges in thin elastic sheets, their response to load and their buckling.
-//! The model is pinned down in MODEL.md (kept beside the project); module docs cite its sections.
+//! ridgesim: stretching ridges in thin elastic sheets, their response to load and their buckling
+//! (DiDonna, *Scaling of the buckling transition of ridges in thin sheets*). The model — units
+//! X = 1, κ = 1, Yh = 1/λ², geometry, mesh, energies, loading, observables — is described in the
+//! repository's `docs/model.md`; module docs cite its sections.
+//!
+//! Data flows one way: [`geometry`] → [`mesh`] → [`sheet`] → [`energy`] → [`solve`] →
+//! [`observe`] → [`io`]. [`config::RidgeConfig`] builds a ridge in one validated step;
+//! [`solve::relax::Relaxation`] relaxes it to a certified minimum; [`load::LoadRun`] pushes on
+//! its vertices; [`modes`] finds the lowest normal modes; [`experiment`] holds the studies with
+//! their typed summaries and [`analysis`] the fits; [`cli`] is the thin command line on top.
+//! Errors are [`Error`], whose [`Error::class`] is bad input, a failed computation or an I/O
+//! failure.
+//!
+//! # Example: the main job in a few lines
+//!
+//! ```
+//! use ridgesim::config::RidgeConfig;
+//! use ridgesim::solve::relax::Relaxation;
+//!
+//! // A thick sheet on the coarsest mesh, so that the example runs in a blink.
+//! let ridge = RidgeConfig { lambda: 1e-2, resolution: 1, ..Default::default() }.build()?;
+//! let rest = Relaxation::default().run(&ridge)?;
+//! assert!(rest.is_result(), "a certified minimum");
+//! assert!(rest.energies.bending > rest.energies.stretching);
+//! # Ok::<(), ridgesim::Error>(())
+//! ```
 
+pub mod analysis;
 pub mod cli;
 pub mod config;
 pub mod energy;
@@ -16,6 +41,9 @@ pub mod observe;
 pub mod sheet;
 pub mod solve;
 pub mod vec3;
+
+/// The version of ridgesim, recorded in every result file.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// The default mesh resolution knob (MODEL.md §3; see the README for node counts).
 pub const DEFAULT_RESOLUTION: u32 = 4;

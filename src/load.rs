@@ -9,7 +9,7 @@ use crate::solve::ldlt::SparseLdlt;
 use crate::solve::{MinimizeError, Minimized, SolveSettings, newton};
 
 /// Load-path settings.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LoadSettings {
     /// First load, as a fraction of the resting energy that the tip potential holds at rest.
     pub first_potential_fraction: f64,

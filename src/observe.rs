@@ -5,7 +5,7 @@ use crate::config::Ridge;
 use crate::vec3::{Vec3, cross, dot, norm, sub};
 
 /// Scalar observables of a ridge state.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RidgeObservables {
     /// d = |r_B − r_A| between the two vertex nodes (units of X).
     pub vertex_distance: f64,

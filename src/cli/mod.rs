@@ -13,7 +13,8 @@ mod relax_cmd;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
-pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+/// The version (as in every result file).
+pub const VERSION: &str = crate::VERSION;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -57,7 +58,17 @@ pub fn exit_code(e: &crate::Error) -> u8 {
 }
 
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if matches!(e.kind(), clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion) => e.exit(),
+        Err(e) => {
+            // Bad input is one line that names the option (exit 2), like the library's own errors.
+            let text = e.render().to_string();
+            let line: Vec<&str> = text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with("For more information")).collect();
+            eprintln!("{}", line.join(" "));
+            return ExitCode::from(2);
+        }
+    };
     let result = match cli.command {
         Command::Relax(a) => relax_cmd::run(a),
         Command::Buckle(a) => buckle_cmd::run(a),
@@ -76,7 +87,7 @@ pub fn main() -> ExitCode {
     }
 }
 
-/// Options shared by every command that builds the ridge (MODEL.md §1–3).
+/// Options shared by every command that builds the ridge (docs/model.md §1–3).
 #[derive(clap::Args, Debug, Clone)]
 pub struct RidgeArgs {
     /// Thickness aspect ratio λ = sqrt(κ/(Yh))/X, 1e-8 ≤ λ ≤ 0.1.
@@ -86,8 +97,8 @@ pub struct RidgeArgs {
     #[arg(long, default_value_t = 90.0, allow_hyphen_values = true)]
     pub dihedral: f64,
     /// Flank length: short (square sheet) or long (kite, paper §4.4.2).
-    #[arg(long, default_value = "short")]
-    pub flanks: String,
+    #[arg(long, value_enum, default_value_t = crate::geometry::Flanks::Short)]
+    pub flanks: crate::geometry::Flanks,
     /// Mesh resolution knob N ≥ 1 (1 = coarsest usable mesh).
     /// Default: 4, finer below λ = 5e-6 (⌈4 (5e-6/λ)^0.18⌉, 6 at λ = 1e-6) so that the mesh stays
     /// converged to 1%.
@@ -107,12 +118,12 @@ impl RidgeArgs {
         self.resolution.unwrap_or_else(|| crate::default_resolution(lambda))
     }
 
+    /// The validated ridge configuration.
     pub fn config(&self) -> Result<crate::config::RidgeConfig, CliError> {
-        let flanks: crate::geometry::Flanks = self.flanks.parse()?;
         let c = crate::config::RidgeConfig {
             lambda: self.lambda,
             dihedral_deg: self.dihedral,
-            flanks,
+            flanks: self.flanks,
             resolution: self.resolution_for(self.lambda),
             nu: self.nu,
             nu_b: self.nu_b,
@@ -122,12 +133,75 @@ impl RidgeArgs {
     }
 }
 
+/// Threads for every compute command. The numbers do not depend on it beyond round-off
+/// (1 vs 2 threads agree to 1e-12 relative), and are bit-identical from run to run at a fixed
+/// count.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct ThreadArgs {
+    /// Threads for assembly and linear algebra, 1 ≤ threads ≤ 256 (default: one per core).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=256), allow_hyphen_values = true)]
+    pub threads: Option<u16>,
+}
+
+impl ThreadArgs {
+    /// The thread count: the one asked for, or one per core.
+    pub fn count(&self) -> usize {
+        self.threads.map_or_else(rayon::current_num_threads, usize::from)
+    }
+
+    /// Run `f` with this many threads (rayon's pool, which the solvers' settings follow).
+    pub fn run<R: Send>(&self, f: impl FnOnce() -> R + Send) -> Result<R, CliError> {
+        let n = self.threads.map_or(0, usize::from);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| crate::Error::Failed(format!("could not start {n} threads: {e}")))?;
+        Ok(pool.install(f))
+    }
+}
+
 /// Print JSON to stdout.
-pub fn print_json(v: &serde_json::Value) {
+pub fn print_json(v: &impl serde::Serialize) {
     println!("{}", serde_json::to_string_pretty(v).unwrap_or_default());
 }
 
 /// Write a result file atomically (temp file, then rename); a failure names the file.
 pub fn write_file(path: &std::path::Path, text: &str) -> Result<(), CliError> {
     crate::io::write_atomic(path, text.as_bytes()).map_err(|e| crate::Error::io(path, e))
+}
+
+/// Write a typed result as pretty JSON, atomically.
+pub fn write_json(path: &std::path::Path, value: &impl serde::Serialize) -> Result<(), CliError> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| crate::Error::Failed(format!("{}: {e}", path.display())))?;
+    write_file(path, &text)
+}
+
+/// Check, before any computation, that the output directory can be created and written:
+/// an unwritable `--out` is an I/O failure (exit 3) found up front, with nothing computed.
+pub fn check_output_dir(dir: &std::path::Path) -> Result<(), CliError> {
+    std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
+    let probe = dir.join(format!(".ridgesim-write-test.{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| crate::Error::io(dir, e))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// An input error naming `field`.
+pub(crate) fn input(field: &str, message: impl Into<String>) -> CliError {
+    crate::Error::Input(crate::error::InputError::new(field, message))
+}
+
+/// Reject an option that would be ignored without another.
+pub(crate) fn requires(given: bool, option: &str, needs: &str) -> Result<(), CliError> {
+    if given { Err(input(option, format!("has no effect without {needs}"))) } else { Ok(()) }
+}
+
+/// Progress output on stderr: when asked for and stderr is a terminal.
+pub(crate) fn show_progress(quiet: bool, json: bool) -> bool {
+    !quiet && !json && std::io::IsTerminal::is_terminal(&std::io::stderr())
+}
+
+#[doc(hidden)]
+pub fn sheet_vtu_compat(sheet: &crate::sheet::Sheet, x: &[crate::vec3::Vec3], meta: &serde_json::Value) -> crate::io::vtu::VtuMesh {
+    mesh_cmd::sheet_vtu(sheet, x, meta)
 }

@@ -6,12 +6,13 @@ pub mod lbfgs;
 pub mod ldlt;
 pub mod linesearch;
 pub mod newton;
+pub mod relax;
 pub mod trust;
 
 use crate::energy::Energies;
 
 /// Which minimiser.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     Newton,
@@ -35,7 +36,7 @@ impl std::str::FromStr for Method {
 }
 
 /// Settings common to all minimisers.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SolveSettings {
     /// Stop when the reduced gradient norm, in units of κ/X, is below this.
     pub tolerance: f64,
@@ -54,13 +55,22 @@ impl Default for SolveSettings {
     }
 }
 
+impl Minimized {
+    /// A result: the minimiser converged and the state is a certified minimum (no negative
+    /// Hessian eigenvalue). Anything else is a state, not a result.
+    pub fn is_result(&self) -> bool {
+        self.reason == StopReason::Converged && self.stable
+    }
+}
+
 impl SolveSettings {
     pub fn par(&self) -> faer::Par {
         if self.threads <= 1 { faer::Par::Seq } else { faer::Par::rayon(self.threads) }
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+/// Why a minimiser stopped with a state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
     Converged,
@@ -69,7 +79,8 @@ pub enum StopReason {
     NotConverged,
 }
 
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+/// One iteration of a minimiser (progress and history).
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct IterationRecord {
     pub iteration: usize,
     pub energy: f64,
@@ -80,7 +91,7 @@ pub struct IterationRecord {
 }
 
 /// The outcome of a minimisation.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Minimized {
     #[serde(skip)]
     pub q: Vec<f64>,
@@ -99,23 +110,50 @@ pub struct Minimized {
     pub history: Vec<IterationRecord>,
 }
 
-#[derive(Debug)]
+/// Why a minimisation gave no result. The variants that stop short carry the last state reached
+/// (see [`MinimizeError::last_state`]), so a caller can write it (marked unconverged) or continue.
+#[derive(Debug, thiserror::Error)]
 pub enum MinimizeError {
     /// The energy is NaN or infinite at the state reached at this iteration.
+    #[error("the energy is not finite at iteration {iteration} ({energies:?})")]
     NonFinite {
+        /// The iteration.
         iteration: usize,
+        /// The energies there.
         energies: Energies,
     },
+    /// The iteration limit was reached before the tolerance.
+    #[error("did not converge in {iterations} iterations (gradient norm {gradient_norm:.3e})")]
     MaxIterations {
+        /// Iterations done (over every continuation stage).
         iterations: usize,
+        /// Reduced gradient norm at the last state, κ/X.
         gradient_norm: f64,
+        /// The last state.
         state: Box<Minimized>,
     },
+    /// The wall-clock limit ([`SolveSettings::time_limit`]) was reached before the tolerance.
+    #[error("stopped at the time limit of {seconds} s (gradient norm {gradient_norm:.3e})")]
+    TimeLimit {
+        /// The limit, seconds.
+        seconds: f64,
+        /// Reduced gradient norm at the last state, κ/X.
+        gradient_norm: f64,
+        /// The last state.
+        state: Box<Minimized>,
+    },
+    /// No acceptable step along a descent direction.
+    #[error("line search failed at iteration {iteration} (gradient norm {gradient_norm:.3e})")]
     LineSearch {
+        /// The iteration.
         iteration: usize,
+        /// Reduced gradient norm there, κ/X.
         gradient_norm: f64,
+        /// The state reached.
         state: Box<Minimized>,
     },
+    /// A factorisation or linear solve failed.
+    #[error("linear algebra failed: {0}")]
     Linear(String),
 }
 
@@ -123,29 +161,29 @@ impl MinimizeError {
     /// The last state reached, when there is one worth writing.
     pub fn last_state(&self) -> Option<&Minimized> {
         match self {
-            MinimizeError::MaxIterations { state, .. } | MinimizeError::LineSearch { state, .. } => Some(state),
+            MinimizeError::MaxIterations { state, .. } | MinimizeError::TimeLimit { state, .. } | MinimizeError::LineSearch { state, .. } => {
+                Some(state)
+            }
             _ => None,
         }
     }
-}
 
-impl std::fmt::Display for MinimizeError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+    /// Add the iterations and time of earlier stages (continuation) to the carried state.
+    pub(crate) fn add_stage(&mut self, iterations: usize, seconds: f64) {
         match self {
-            MinimizeError::NonFinite { iteration, energies } => {
-                write!(f, "the energy is not finite at iteration {iteration} ({energies:?})")
+            MinimizeError::MaxIterations { state, iterations: total, .. } => {
+                *total += iterations;
+                state.iterations += iterations;
+                state.seconds += seconds;
             }
-            MinimizeError::MaxIterations { iterations, gradient_norm, .. } => {
-                write!(f, "did not converge in {iterations} iterations (gradient norm {gradient_norm:.3e})")
+            MinimizeError::TimeLimit { state, .. } | MinimizeError::LineSearch { state, .. } => {
+                state.iterations += iterations;
+                state.seconds += seconds;
             }
-            MinimizeError::LineSearch { iteration, gradient_norm, .. } => {
-                write!(f, "line search failed at iteration {iteration} (gradient norm {gradient_norm:.3e})")
-            }
-            MinimizeError::Linear(m) => write!(f, "linear algebra failed: {m}"),
+            _ => {}
         }
     }
 }
-impl std::error::Error for MinimizeError {}
 
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()

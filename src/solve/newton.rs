@@ -173,7 +173,9 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
     let mut at_roundoff = false;
     // Wall time spent in assembly, factorisation and line search (reported with progress).
     let mut clock = [0.0f64; 3];
-    for iteration in 0..settings.max_iterations {
+    let mut iterations_done = 0;
+    for iteration in 0..=settings.max_iterations {
+        iterations_done = iteration;
         let gn = norm(&g);
         if settings.progress {
             let (last, alpha) =
@@ -221,6 +223,11 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
                     });
                 }
             }
+        }
+        // Out of iterations or time: checked after the convergence test, so a state that meets
+        // the tolerance on the last allowed iteration is a result.
+        if iteration == settings.max_iterations || super::linesearch::out_of_time(start, settings.time_limit) {
+            break;
         }
         // Exact Newton where the exact Hessian, shifted by at most a small fraction of its
         // diagonal, is positive definite (this follows soft and negative curvature near a
@@ -304,10 +311,11 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
         }
     }
     let gn = norm(&g);
-    Err(MinimizeError::MaxIterations {
-        iterations: settings.max_iterations,
-        gradient_norm: gn,
-        state: Box::new(partial(q, e, gn, settings.max_iterations, start, history)),
+    let state = Box::new(partial(q, e, gn, iterations_done, start, history));
+    Err(if iterations_done < settings.max_iterations {
+        MinimizeError::TimeLimit { seconds: settings.time_limit, gradient_norm: gn, state }
+    } else {
+        MinimizeError::MaxIterations { iterations: iterations_done, gradient_norm: gn, state }
     })
 }
 

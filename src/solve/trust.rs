@@ -124,7 +124,9 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, tr: &TrustS
     let mut g_trial = vec![0.0; n];
     let mut hz = vec![0.0; n];
     let mut cg_total = 0usize;
-    for iteration in 0..settings.max_iterations {
+    let mut iterations_done = 0;
+    for iteration in 0..=settings.max_iterations {
+        iterations_done = iteration;
         let gn = norm(&g);
         if settings.progress {
             eprintln!(
@@ -158,6 +160,11 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, tr: &TrustS
                     continue;
                 }
             }
+        }
+        // Out of iterations or time: checked after the convergence test, so a state that meets
+        // the tolerance on the last allowed iteration is a result.
+        if iteration == settings.max_iterations || super::linesearch::out_of_time(start, settings.time_limit) {
+            break;
         }
         model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Exact);
         model.energy_gradient_hessian(&q, &mut g, &mut p, HessianKind::Projected);
@@ -214,9 +221,10 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, tr: &TrustS
         }
     }
     let gn = norm(&g);
-    Err(MinimizeError::MaxIterations {
-        iterations: settings.max_iterations,
-        gradient_norm: gn,
-        state: Box::new(partial(q, e, gn, settings.max_iterations, start, history)),
+    let state = Box::new(partial(q, e, gn, iterations_done, start, history));
+    Err(if iterations_done < settings.max_iterations {
+        MinimizeError::TimeLimit { seconds: settings.time_limit, gradient_norm: gn, state }
+    } else {
+        MinimizeError::MaxIterations { iterations: iterations_done, gradient_norm: gn, state }
     })
 }

@@ -8,7 +8,7 @@ use crate::observe::ridge_profile;
 use crate::solve::SolveSettings;
 
 /// One rescaled bisector profile at a displacement-controlled state.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CollapseCurve {
     pub lambda: f64,
     /// Δ·λ^{−2/3} asked for.
@@ -23,7 +23,7 @@ pub struct CollapseCurve {
 }
 
 /// How far the curves of one Δ·λ^{−2/3} are from one another.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CollapseSpread {
     pub scaled_delta: f64,
     /// Largest (max − min)/mean of C_⊥·λ^{1/3} over the λ, on the grid v·λ^{−1/3} ∈ [v_min, v_max].
@@ -39,7 +39,7 @@ pub struct CollapseSpread {
 }
 
 /// Per-λ outcome of the load path: threshold Δ_c·λ^{−2/3} and the time it took.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CollapseRun {
     pub lambda: f64,
     pub nodes: usize,
@@ -47,7 +47,8 @@ pub struct CollapseRun {
     pub seconds: f64,
 }
 
-#[derive(Clone, Debug, serde::Serialize)]
+/// The collapse experiment's outcome: per-λ runs, the rescaled curves and their spreads.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Collapse {
     pub runs: Vec<CollapseRun>,
     pub curves: Vec<CollapseCurve>,
@@ -99,7 +100,7 @@ pub fn collapse(
     v_min: f64,
     v_max: f64,
     on_run: &mut dyn FnMut(&CollapseRun),
-) -> Result<Collapse, Box<dyn std::error::Error>> {
+) -> Result<Collapse, crate::Error> {
     let mut runs = Vec::new();
     let mut curves = Vec::new();
     for &lambda in lambdas {
@@ -156,4 +157,77 @@ pub fn collapse(
         })
         .collect();
     Ok(Collapse { runs, curves, spreads })
+}
+
+/// One displacement-controlled state of the experiment (the curves without their points).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CollapseState {
+    /// Thickness λ.
+    pub lambda: f64,
+    /// Δ·λ^{−2/3} asked for.
+    pub scaled_delta: f64,
+    /// Δ reached.
+    pub delta: f64,
+    /// C_P.
+    pub load: f64,
+    /// Bending + stretching energy, κ.
+    pub energy: f64,
+}
+
+/// `summary.json` of `ridgesim collapse`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CollapseSummary {
+    /// The ridgesim version that made it.
+    pub ridgesim_version: String,
+    /// The base configuration (λ varies).
+    pub config: RidgeConfig,
+    /// The thicknesses compared.
+    pub lambdas: Vec<f64>,
+    /// The rescaled loads Δ·λ^{−2/3} compared at.
+    pub scaled: Vec<f64>,
+    /// The load-path settings.
+    pub load_settings: LoadSettings,
+    /// Per-λ runs.
+    pub runs: Vec<CollapseRun>,
+    /// Per-Δ·λ^{−2/3} spreads.
+    pub spreads: Vec<CollapseSpread>,
+    /// The states compared.
+    pub states: Vec<CollapseState>,
+    /// Wall time, seconds.
+    pub seconds: f64,
+    /// The profiles' file, beside the summary.
+    pub profiles_file: String,
+}
+
+impl Collapse {
+    /// The summary of this outcome.
+    pub fn summary(&self, base: &RidgeConfig, lambdas: &[f64], scaled: &[f64], load: &LoadSettings, seconds: f64) -> CollapseSummary {
+        CollapseSummary {
+            ridgesim_version: crate::VERSION.to_string(),
+            config: *base,
+            lambdas: lambdas.to_vec(),
+            scaled: scaled.to_vec(),
+            load_settings: *load,
+            runs: self.runs.clone(),
+            spreads: self.spreads.clone(),
+            states: self
+                .curves
+                .iter()
+                .map(|c| CollapseState { lambda: c.lambda, scaled_delta: c.scaled_delta, delta: c.delta, load: c.load, energy: c.energy })
+                .collect(),
+            seconds,
+            profiles_file: "collapse.csv".into(),
+        }
+    }
+
+    /// The rescaled profiles as CSV: lambda, scaled_delta, v_scaled, curvature_scaled.
+    pub fn csv(&self) -> String {
+        let mut csv = String::from("lambda,scaled_delta,v_scaled,curvature_scaled\n");
+        for c in &self.curves {
+            for (v, k) in c.v_scaled.iter().zip(&c.curvature_scaled) {
+                csv += &format!("{:e},{},{},{}\n", c.lambda, c.scaled_delta, v, k);
+            }
+        }
+        csv
+    }
 }

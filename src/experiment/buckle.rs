@@ -1,0 +1,315 @@
+//! The buckling study of one ridge (docs/model.md §6–7): the load path from rest to the first
+//! buckled state, the threshold, the fits of E(Δ), the observables at each named state, and
+//! optional displacement-controlled states. What `ridgesim buckle` computes and summarises.
+
+use super::finite;
+use crate::analysis::{QuadraticFit, quadratic_fit, quadratic_fit_fixed_e0};
+use crate::config::{Ridge, RidgeConfig};
+use crate::energy::{Energies, TipLoad};
+use crate::load::{LoadPath, LoadRun, LoadSettings, LoadStep};
+use crate::observe::{RidgeProfile, ridge_profile};
+use crate::solve::SolveSettings;
+use serde::{Deserialize, Serialize};
+
+/// The resting state of the path.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RestSummary {
+    /// E₀ = bending + stretching, κ.
+    pub energy: f64,
+    /// Its terms.
+    pub energies: Energies,
+    /// FWHM of |C_⊥| on the bisector, X.
+    pub ridge_width: Option<f64>,
+    /// Peak |ε_ss|/(h C_⊥) along the ridge (midpoint segments left out).
+    pub max_ratio: f64,
+}
+
+/// The threshold: the last certified pre-buckled state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ThresholdSummary {
+    /// C_P.
+    pub load: f64,
+    /// Δ_c (units of X).
+    pub delta: f64,
+    /// E_c = bending + stretching, κ.
+    pub energy: f64,
+    /// Its terms.
+    pub energies: Energies,
+    /// Peak |ε_ss|/(h C_⊥) along the ridge (cylinder value 0.61).
+    pub max_ratio: f64,
+    /// Mean ridge-line strain over the middle half.
+    pub ridge_strain_mid: f64,
+    /// Lowest eigenvalue of the exact Hessian, κ/X² (plain metric).
+    pub lowest_eigenvalue: Option<f64>,
+    /// C_P(first buckled)/C_P(threshold) − 1: how precisely the threshold load is known.
+    pub load_precision: f64,
+    /// The lowest eigenvalues recorded (`--modes K`).
+    pub eigenvalues: Vec<f64>,
+}
+
+/// A state after buckling or at a target Δ.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StateSummary {
+    /// C_P.
+    pub load: f64,
+    /// Δ.
+    pub delta: f64,
+    /// Bending + stretching, κ.
+    pub energy: f64,
+    /// Its terms.
+    pub energies: Energies,
+    /// Mean ridge-line strain over the middle half.
+    pub ridge_strain_mid: f64,
+}
+
+/// A displacement-controlled state (`--at-delta`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AtDeltaSummary {
+    /// The Δ asked for.
+    pub target: f64,
+    /// The Δ reached.
+    pub delta: f64,
+    /// Δ λ^{−2/3}.
+    pub delta_scaled: f64,
+    /// C_P solved for.
+    pub load: f64,
+    /// Bending + stretching, κ.
+    pub energy: f64,
+    /// Its terms.
+    pub energies: Energies,
+    /// Mean ridge-line strain over the middle half.
+    pub ridge_strain_mid: f64,
+    /// Peak |ε_ss|/(h C_⊥).
+    pub max_ratio: f64,
+    /// FWHM of |C_⊥| on the bisector.
+    pub ridge_width: Option<f64>,
+    /// The files written for it.
+    pub files: Vec<String>,
+}
+
+/// The summary of a buckling run (`summary.json` of `ridgesim buckle`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BuckleSummary {
+    /// The ridgesim version that made it.
+    pub ridgesim_version: String,
+    /// The full ridge configuration.
+    pub config: RidgeConfig,
+    /// The load-path settings.
+    pub load_settings: LoadSettings,
+    /// Mesh nodes.
+    pub nodes: usize,
+    /// The resting state.
+    pub rest: RestSummary,
+    /// Equilibria on the path (the rest state not counted).
+    pub steps: usize,
+    /// Wall time, seconds.
+    pub seconds: f64,
+    /// Whether the ridge buckled within the load steps allowed.
+    pub buckled: bool,
+    /// The threshold (None when it did not buckle).
+    pub threshold: Option<ThresholdSummary>,
+    /// The first buckled state.
+    pub buckled_state: Option<StateSummary>,
+    /// E_c/E₀.
+    pub energy_ratio: Option<f64>,
+    /// Where the new ridge's longitudinal curvature peaks, as a fraction of the ridge length from
+    /// the nearer vertex.
+    pub buckle_position: Option<f64>,
+    /// Γ of the free fit E = E₀ + ½Γ(Δ−Δ₀)² over the pre-buckled path.
+    pub gamma: Option<f64>,
+    /// Δ₀ of the free fit.
+    pub delta0: Option<f64>,
+    /// E₀ of the free fit.
+    pub fit_e0: Option<f64>,
+    /// rms residual of the free fit / E₀ (resting energy).
+    pub fit_rms_relative: Option<f64>,
+    /// The free fit in full.
+    pub fit: Option<QuadraticFit>,
+    /// The fit with E₀ fixed to the resting energy (the paper's form).
+    pub fit_fixed_e0: Option<QuadraticFit>,
+    /// Displacement-controlled states.
+    pub at_delta: Vec<AtDeltaSummary>,
+}
+
+/// A buckling run: the path, the displacement-controlled states, the summary, and the profile
+/// of each named state.
+pub struct Buckling {
+    /// The load path.
+    pub path: LoadPath,
+    /// The states at the Δ asked for, in order.
+    pub at_delta: Vec<LoadStep>,
+    /// The summary.
+    pub summary: BuckleSummary,
+    /// Named states (`rest`, `threshold`, `buckled`, `delta_K`) with their profiles.
+    pub states: Vec<NamedState>,
+}
+
+/// A state worth writing, with its ridge-line and bisector profiles.
+pub struct NamedState {
+    /// `rest`, `threshold`, `buckled` or `delta_K`.
+    pub name: String,
+    /// The equilibrium.
+    pub step: LoadStep,
+    /// Its profiles.
+    pub profile: RidgeProfile,
+}
+
+/// The energy of the sheet itself (bending + stretching, no tip potential).
+fn sheet_energy(e: &Energies) -> f64 {
+    e.bending + e.stretching
+}
+
+/// Set the tip load of `ridge` to a step's C_P (so energies and fields of its state are that
+/// state's).
+pub fn set_load(ridge: &mut Ridge, load: f64) {
+    ridge.model.load = Some(TipLoad { strength: load, centres: crate::load::tip_centres(ridge) });
+}
+
+fn profile_of(ridge: &mut Ridge, step: &LoadStep) -> RidgeProfile {
+    set_load(ridge, step.load);
+    let x = ridge.model.sheet.positions(&step.q);
+    ridge_profile(ridge, &step.q, &x)
+}
+
+/// Run the load path of `ridge` from `start` to the first buckled state, then solve for the
+/// states at each Δ of `at_delta` (displacement control, to 1e-4 relative), and summarise.
+/// A path that does not buckle within `load.max_steps` is not an error here: the summary says
+/// `buckled: false` (the caller decides).
+pub fn buckle(
+    ridge: &mut Ridge,
+    start: &[f64],
+    solve: SolveSettings,
+    load: LoadSettings,
+    at_delta: &[f64],
+    on_step: &mut dyn FnMut(&LoadStep),
+) -> Result<Buckling, crate::Error> {
+    let t0 = std::time::Instant::now();
+    let (path, controlled) = {
+        let mut run = LoadRun::new(ridge, solve, load, on_step);
+        let path = run.run(start)?;
+        let mut controlled = Vec::new();
+        if path.threshold.is_some() {
+            for &target in at_delta {
+                controlled.push(run.at_delta(&path, target, 1e-4)?);
+            }
+        }
+        (path, controlled)
+    };
+    let config = ridge.config;
+    let e_rest = sheet_energy(&path.rest.energies);
+    let rest_profile = profile_of(ridge, &path.rest);
+    let mut states = vec![NamedState { name: "rest".into(), step: path.rest.clone(), profile: rest_profile }];
+    let mut summary = BuckleSummary {
+        ridgesim_version: crate::VERSION.to_string(),
+        config,
+        load_settings: load,
+        nodes: ridge.model.sheet.n_nodes(),
+        rest: RestSummary {
+            energy: e_rest,
+            energies: path.rest.energies,
+            ridge_width: finite(states[0].profile.ridge_width()),
+            max_ratio: states[0].profile.max_ratio(),
+        },
+        steps: path.steps.len(),
+        seconds: 0.0,
+        buckled: path.buckled.is_some(),
+        threshold: None,
+        buckled_state: None,
+        energy_ratio: None,
+        buckle_position: None,
+        gamma: None,
+        delta0: None,
+        fit_e0: None,
+        fit_rms_relative: None,
+        fit: None,
+        fit_fixed_e0: None,
+        at_delta: Vec::new(),
+    };
+    if let (Some(ti), Some(bi)) = (path.threshold, path.buckled) {
+        let (th, bk) = (&path.steps[ti], &path.steps[bi]);
+        let th_profile = profile_of(ridge, th);
+        let bk_profile = profile_of(ridge, bk);
+        let e_c = sheet_energy(&th.energies);
+        summary.threshold = Some(ThresholdSummary {
+            load: th.load,
+            delta: th.delta,
+            energy: e_c,
+            energies: th.energies,
+            max_ratio: th_profile.max_ratio(),
+            ridge_strain_mid: th.ridge_strain,
+            lowest_eigenvalue: th.lowest_eigenvalue,
+            load_precision: bk.load / th.load - 1.0,
+            eigenvalues: th.eigenvalues.clone(),
+        });
+        summary.buckled_state = Some(StateSummary {
+            load: bk.load,
+            delta: bk.delta,
+            energy: sheet_energy(&bk.energies),
+            energies: bk.energies,
+            ridge_strain_mid: bk.ridge_strain,
+        });
+        summary.energy_ratio = finite(e_c / e_rest);
+        summary.buckle_position = finite(bk_profile.buckle_position());
+        // E(Δ) over the rest state and the pre-buckled path up to the threshold.
+        let pre: Vec<&LoadStep> = std::iter::once(&path.rest).chain(path.steps[..=ti].iter().filter(|s| !s.buckled)).collect();
+        let (d, e): (Vec<f64>, Vec<f64>) = pre.iter().map(|s| (s.delta, sheet_energy(&s.energies))).unzip();
+        summary.fit = quadratic_fit(&d[1..], &e[1..]);
+        summary.fit_fixed_e0 = quadratic_fit_fixed_e0(&d[1..], &e[1..], e_rest);
+        if let Some(f) = summary.fit {
+            (summary.gamma, summary.delta0, summary.fit_e0) = (Some(f.gamma), Some(f.delta0), Some(f.e0));
+            summary.fit_rms_relative = finite(f.rms / e_rest);
+        }
+        states.push(NamedState { name: "threshold".into(), step: th.clone(), profile: th_profile });
+        states.push(NamedState { name: "buckled".into(), step: bk.clone(), profile: bk_profile });
+        for (k, (s, &target)) in controlled.iter().zip(at_delta).enumerate() {
+            let profile = profile_of(ridge, s);
+            let name = format!("delta_{k}");
+            summary.at_delta.push(AtDeltaSummary {
+                target,
+                delta: s.delta,
+                delta_scaled: s.delta * config.lambda.powf(-2.0 / 3.0),
+                load: s.load,
+                energy: sheet_energy(&s.energies),
+                energies: s.energies,
+                ridge_strain_mid: s.ridge_strain,
+                max_ratio: profile.max_ratio(),
+                ridge_width: finite(profile.ridge_width()),
+                files: vec![format!("{name}.vtu"), format!("profile_{name}.csv"), format!("bisector_{name}.csv")],
+            });
+            states.push(NamedState { name, step: s.clone(), profile });
+        }
+    }
+    summary.seconds = t0.elapsed().as_secs_f64();
+    Ok(Buckling { path, at_delta: controlled, summary, states })
+}
+
+/// The load path as CSV, one row per equilibrium (the rest state first); `modes` columns
+/// eig_1..eig_K of recorded eigenvalues.
+pub fn path_csv(path: &LoadPath, modes: usize) -> String {
+    let mut csv = String::from(
+        "load_cp,delta,energy_bending,energy_stretching,energy_potential,lowest_eigenvalue,stable,ridge_strain_mid,buckled,iterations,solve_seconds,eigen_seconds",
+    );
+    for j in 1..=modes {
+        csv += &format!(",eig_{j}");
+    }
+    csv += "\n";
+    for s in std::iter::once(&path.rest).chain(&path.steps) {
+        let eig: String = (0..modes).map(|j| s.eigenvalues.get(j).map_or(",".to_string(), |v| format!(",{v:e}"))).collect();
+        csv += &format!(
+            "{:e},{:e},{},{},{},{},{},{},{},{},{:.3},{:.3}{eig}\n",
+            s.load,
+            s.delta,
+            s.energies.bending,
+            s.energies.stretching,
+            s.energies.potential,
+            s.lowest_eigenvalue.map_or(String::new(), |v| format!("{v:e}")),
+            s.stable,
+            s.ridge_strain,
+            s.buckled,
+            s.iterations,
+            s.solve_seconds,
+            s.eigen_seconds
+        );
+    }
+    csv
+}

@@ -1,0 +1,206 @@
+//! A whole relaxation of a ridge to its resting state (docs/model.md §5): the start, the
+//! minimiser, and the continuation strategy as data. This is the library entry behind
+//! `ridgesim relax`.
+//!
+//! ```no_run
+//! use ridgesim::config::RidgeConfig;
+//! use ridgesim::solve::relax::Relaxation;
+//!
+//! let ridge = RidgeConfig { lambda: 1e-3, ..Default::default() }.build()?;
+//! let rest = Relaxation::default().run(&ridge)?;
+//! assert!(rest.stable);
+//! # Ok::<(), ridgesim::Error>(())
+//! ```
+
+use super::ldlt::{LdltError, SparseLdlt};
+use super::{Method, MinimizeError, Minimized, SolveSettings, StopReason};
+use crate::config::{Ridge, RidgeConfig};
+use crate::energy::HessianKind;
+use serde::{Deserialize, Serialize};
+
+/// Where a relaxation starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Start {
+    /// The sharp fold with each flank displaced outward along its normal by 0.5 λ^{1/3}
+    /// ([`Ridge::rest_guess`]): the rest state of docs/model.md §5.
+    Outward,
+    /// The plain sharp fold: for λ ≲ 4e-3 Newton finds the higher branch with the flanks
+    /// displaced inward.
+    Sharp,
+    /// Relax from each and keep the lower certified minimum.
+    Both,
+}
+
+impl std::str::FromStr for Start {
+    type Err = crate::error::InputError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        <Start as clap::ValueEnum>::from_str(s, false)
+            .map_err(|_| crate::error::InputError::new("start", format!("got '{s}', allowed: outward, sharp, both")))
+    }
+}
+
+/// Thickness continuation: below `below`, relax the same ridge at λ·`step` first (recursively)
+/// and start from that state, interpolated.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ThicknessContinuation {
+    /// Used for λ below this.
+    pub below: f64,
+    /// Ratio of successive thicknesses (> 1).
+    pub step: f64,
+}
+
+/// How a relaxation reaches the target mesh and thickness. From the start guess alone, Newton
+/// crawls along the soft flank modes of thin sheets for hundreds of iterations and can land on
+/// a higher metastable state; both continuations start it close to the minimum instead.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Continuation {
+    /// Mesh continuation: at a resolution above this, relax first on the mesh of half the
+    /// resolution and finish from the interpolated state (cheap factorisations first).
+    pub mesh_above: Option<u32>,
+    /// Thickness continuation (takes precedence over mesh continuation where both apply).
+    pub thickness: Option<ThicknessContinuation>,
+}
+
+/// Below this λ the standard relaxation starts from a relaxed thicker sheet.
+pub const LAMBDA_CONTINUATION_BELOW: f64 = 8e-6;
+/// Ratio of successive thicknesses in that continuation.
+pub const LAMBDA_STEP: f64 = 2.2;
+
+impl Continuation {
+    /// No continuation: Newton from the start guess on the target mesh.
+    pub const NONE: Continuation = Continuation { mesh_above: None, thickness: None };
+    /// The standard strategy: mesh continuation above resolution 2, thickness continuation
+    /// below λ = 8e-6 in steps of 2.2 (so λ = 1e-6 goes 1.06e-5 → 4.84e-6 → 2.2e-6 → 1e-6).
+    pub const STANDARD: Continuation = Continuation {
+        mesh_above: Some(2),
+        thickness: Some(ThicknessContinuation { below: LAMBDA_CONTINUATION_BELOW, step: LAMBDA_STEP }),
+    };
+}
+
+impl Default for Continuation {
+    fn default() -> Self {
+        Continuation::STANDARD
+    }
+}
+
+/// A relaxation: start, minimiser, its settings and the continuation strategy.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Relaxation {
+    /// The minimiser.
+    pub method: Method,
+    /// Tolerance, iteration and time limits, threads.
+    pub settings: SolveSettings,
+    /// The starting state.
+    pub start: Start,
+    /// How the target mesh and thickness are reached (Newton and trust only: the baselines
+    /// always start from the guess on the target mesh).
+    pub continuation: Continuation,
+}
+
+impl Default for Relaxation {
+    fn default() -> Self {
+        Relaxation { method: Method::Newton, settings: SolveSettings::default(), start: Start::Outward, continuation: Continuation::STANDARD }
+    }
+}
+
+impl Relaxation {
+    /// Relax `ridge` to a minimum. `Ok` means the minimiser stopped at a stationary point; whether
+    /// it is a certified minimum is [`Minimized::stable`] (every method is certified by the
+    /// inertia of the exact Hessian: Newton and trust as they go, CG and L-BFGS afterwards), and
+    /// [`Minimized::is_result`] combines both. Iterations and time add up over every stage of
+    /// the continuation, also in the state an error carries.
+    pub fn run(&self, ridge: &Ridge) -> Result<Minimized, MinimizeError> {
+        match self.start {
+            Start::Outward => self.continued(ridge),
+            Start::Sharp => self.from(ridge, &vec![0.0; ridge.model.n_dofs()]),
+            Start::Both => {
+                let a = self.continued(ridge)?;
+                let b = self.from(ridge, &vec![0.0; ridge.model.n_dofs()])?;
+                // The lower of the certified ones (a certified state beats an uncertified one).
+                let (mut best, other) = if (b.is_result(), -b.energies.total) > (a.is_result(), -a.energies.total) { (b, a) } else { (a, b) };
+                best.iterations += other.iterations;
+                best.seconds += other.seconds;
+                Ok(best)
+            }
+        }
+    }
+
+    /// From the outward start, with the continuation strategy.
+    fn continued(&self, ridge: &Ridge) -> Result<Minimized, MinimizeError> {
+        let c = &ridge.config;
+        let newton_like = matches!(self.method, Method::Newton | Method::Trust);
+        if newton_like && let Some(t) = self.continuation.thickness.filter(|t| c.lambda < t.below) {
+            let thick = build(RidgeConfig { lambda: c.lambda * t.step, ..*c })?;
+            return self.finish_from(ridge, &thick, self.continued(&thick));
+        }
+        if newton_like && self.continuation.mesh_above.is_some_and(|m| c.resolution > m) {
+            let coarse = build(RidgeConfig { resolution: (c.resolution / 2).max(1), ..*c })?;
+            return self.finish_from(ridge, &coarse, self.from(&coarse, &coarse.rest_guess()));
+        }
+        self.from(ridge, &ridge.rest_guess())
+    }
+
+    /// Finish on `ridge` from a relaxation of `other` (same geometry, another mesh or thickness),
+    /// interpolated. A first stage that stopped short still gives a good start: its last state
+    /// is used. Iterations and time of both stages add up.
+    pub fn finish_from(&self, ridge: &Ridge, other: &Ridge, first: Result<Minimized, MinimizeError>) -> Result<Minimized, MinimizeError> {
+        let first = match first {
+            Ok(f) => f,
+            Err(e) => match e.last_state() {
+                Some(s) => s.clone(),
+                None => return Err(e),
+            },
+        };
+        match self.from(ridge, &ridge.interpolate_from(other, &first.q)) {
+            Ok(mut m) => {
+                m.iterations += first.iterations;
+                m.seconds += first.seconds;
+                Ok(m)
+            }
+            Err(mut e) => {
+                e.add_stage(first.iterations, first.seconds);
+                Err(e)
+            }
+        }
+    }
+
+    /// One minimisation from `q0` on `ridge`, certified.
+    pub fn from(&self, ridge: &Ridge, q0: &[f64]) -> Result<Minimized, MinimizeError> {
+        let m = match self.method {
+            Method::Newton => super::newton::minimize(&ridge.model, q0, &self.settings, &Default::default()),
+            Method::Trust => super::trust::minimize(&ridge.model, q0, &self.settings, &Default::default()),
+            Method::Cg | Method::Lbfgs => super::baseline(&ridge.model, q0, &self.settings, self.method),
+        }?;
+        if matches!(self.method, Method::Cg | Method::Lbfgs) && m.reason == StopReason::Converged {
+            return certify(ridge, m, self.settings.par());
+        }
+        Ok(m)
+    }
+}
+
+fn build(config: RidgeConfig) -> Result<Ridge, MinimizeError> {
+    config.build().map_err(|e| MinimizeError::Linear(format!("continuation stage at λ = {:e}, resolution {}: {e}", config.lambda, config.resolution)))
+}
+
+/// Certify a state after the fact by the inertia of the exact Hessian: `stable` when no pivot
+/// of its LDLᵀ factorisation is negative or zero.
+pub fn certify(ridge: &Ridge, mut m: Minimized, par: faer::Par) -> Result<Minimized, MinimizeError> {
+    let model = &ridge.model;
+    let mut g = vec![0.0; model.n_dofs()];
+    let mut h = vec![0.0; model.pattern.nnz()];
+    model.energy_gradient_hessian(&m.q, &mut g, &mut h, HessianKind::Exact);
+    let mut ldlt = SparseLdlt::analyse(model.pattern.symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
+    match ldlt.factorize(model.pattern.matrix_ref(&h), 0.0, par) {
+        Ok(inertia) => {
+            m.stable = inertia.negative == 0 && inertia.zero == 0;
+            m.negative_eigenvalues = inertia.negative;
+        }
+        Err(LdltError::Breakdown(_)) => m.stable = false,
+        Err(e) => return Err(MinimizeError::Linear(e.to_string())),
+    }
+    if !m.stable {
+        m.reason = StopReason::Saddle;
+    }
+    Ok(m)
+}
