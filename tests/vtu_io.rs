@@ -332,7 +332,7 @@ fn write_atomic_leaves_no_temp_file() {
 
     // A missing file is an Io error that names the file.
     let err = read_vtu(&dir.join("absent.vtu")).expect_err("missing");
-    assert!(matches!(err, VtuError::Io(_)) && err.to_string().contains("absent.vtu"), "{err}");
+    assert!(matches!(err, VtuError::Io { .. }) && err.to_string().contains("absent.vtu"), "{err}");
 }
 
 #[test]

@@ -1,0 +1,110 @@
+//! VTK XML UnstructuredGrid (`.vtu`) reading and writing for triangle meshes.
+//!
+//! Only the ASCII data format is supported. The writer emits `Float64` points
+//! and data arrays, `Int64` connectivity/offsets and `UInt8` cell types, with
+//! every float printed in shortest round-trip form, so `read_vtu(write_vtu(m))`
+//! reproduces `m` bit for bit. The reader is a small hand-written XML parser
+//! that also accepts ASCII files written by ParaView/VTK and meshio (either
+//! quote style, attributes in any order, `Float32`/integer data arrays,
+//! `Int32`/`UInt32`/... cell arrays, `<InformationKey>` children, comments).
+//!
+//! Metadata is stored as XML comments `<!-- ridgesim:KEY=VALUE -->` right
+//! after the `<VTKFile>` opening tag, with key and value percent-escaped so
+//! the comment contains no `--`, no line breaks and no characters XML forbids.
+//!
+//! The writer lives in `writer.rs` ([`write_vtu`], [`to_string`]), the reader in `reader.rs`
+//! ([`read_vtu`], [`parse`]).
+
+mod reader;
+mod writer;
+
+pub use reader::{parse, read_vtu};
+pub use writer::{to_string, write_vtu};
+
+use std::path::{Path, PathBuf};
+
+/// A named data array attached to points or cells; `components` values per entry, row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DataArray {
+    /// The array's `Name` attribute.
+    pub name: String,
+    /// Values per entry (`NumberOfComponents`), at least 1.
+    pub components: usize,
+    /// `components` values per point or cell, entry after entry.
+    pub values: Vec<f64>,
+}
+
+/// A triangle mesh with optional point/cell data and string metadata.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VtuMesh {
+    /// Point positions.
+    pub points: Vec<[f64; 3]>,
+    /// Triangles as indices into `points`.
+    pub triangles: Vec<[usize; 3]>,
+    /// Arrays with one entry per point.
+    pub point_data: Vec<DataArray>,
+    /// Arrays with one entry per triangle.
+    pub cell_data: Vec<DataArray>,
+    /// Free-form key/value metadata, stored as `<!-- ridgesim:key=value -->`
+    /// comments (escaped); round-trips exactly through [`read_vtu`]. Used to
+    /// record config and version.
+    pub metadata: Vec<(String, String)>,
+}
+
+impl VtuMesh {
+    /// The first point data array called `name`.
+    pub fn point_array(&self, name: &str) -> Option<&DataArray> {
+        self.point_data.iter().find(|a| a.name == name)
+    }
+
+    /// The first cell data array called `name`.
+    pub fn cell_array(&self, name: &str) -> Option<&DataArray> {
+        self.cell_data.iter().find(|a| a.name == name)
+    }
+}
+
+/// Error from reading or writing a `.vtu` file.
+#[derive(Debug, thiserror::Error)]
+pub enum VtuError {
+    /// The file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Invalid or unsupported content (or an invalid mesh passed to the writer).
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file (or the name given to [`parse`]).
+        path: String,
+        /// What is wrong, with its line where known.
+        message: String,
+    },
+}
+
+impl VtuError {
+    /// A file that cannot be read or written is an I/O failure; unusable content is bad input.
+    pub fn class(&self) -> crate::error::ErrorClass {
+        match self {
+            VtuError::Io { .. } => crate::error::ErrorClass::Io,
+            VtuError::Parse { .. } => crate::error::ErrorClass::Input,
+        }
+    }
+}
+
+/// VTK cell type id of a linear triangle.
+const VTK_TRIANGLE: usize = 5;
+/// Prefix of metadata comments.
+const META_PREFIX: &str = "ridgesim:";
+
+fn parse_error(path: &str, message: impl Into<String>) -> VtuError {
+    VtuError::Parse { path: path.to_string(), message: message.into() }
+}
+
+/// An I/O error on `path`.
+fn io_error(path: &Path, source: std::io::Error) -> VtuError {
+    VtuError::Io { path: path.to_path_buf(), source }
+}
