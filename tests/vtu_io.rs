@@ -365,3 +365,71 @@ fn random_corruption_never_panics() {
         }
     }
 }
+
+#[test]
+fn state_vtu_has_every_field_and_round_trips() {
+    use ridgesim::io::state::{SheetFromVtuError, sheet_from_vtu, state_vtu, write_state_vtu};
+    let config = ridgesim::config::RidgeConfig { lambda: 1e-2, resolution: 1, ..Default::default() };
+    let ridge = config.build().expect("ridge");
+    let sheet = &ridge.model.sheet;
+    let q: Vec<f64> = (0..sheet.n_dofs).map(|i| 1e-3 * (i as f64).sin()).collect();
+    let summary = serde_json::json!({ "lambda": 1e-2, "note": "a -- b" });
+    let vtu = state_vtu(&ridge, &q, &summary);
+
+    let (n, t) = (sheet.n_nodes(), sheet.mesh.triangles.len());
+    assert_eq!(vtu.points.len(), n);
+    assert_eq!(vtu.triangles.len(), t);
+    for (name, comps) in [("material", 2), ("dofs", 1), ("displacement", 3)] {
+        let a = vtu.point_array(name).unwrap_or_else(|| panic!("point field {name}"));
+        assert_eq!((a.components, a.values.len()), (comps, comps * n), "{name}");
+    }
+    for (name, comps) in [
+        ("area", 1),
+        ("fit_condition", 1),
+        ("bending_density", 1),
+        ("stretching_density", 1),
+        ("energy_density", 1),
+        ("strain", 3),
+        ("curvature", 3),
+    ] {
+        let a = vtu.cell_array(name).unwrap_or_else(|| panic!("cell field {name}"));
+        assert_eq!((a.components, a.values.len()), (comps, comps * t), "{name}");
+    }
+    // The fields mean what they say.
+    let x = sheet.positions(&q);
+    let u = &vtu.point_array("displacement").unwrap().values;
+    for i in 0..n {
+        assert_eq!(vtu.points[i], x[i]);
+        for k in 0..3 {
+            assert_eq!(u[3 * i + k], x[i][k] - sheet.x0[i][k]);
+        }
+    }
+    let (b, s, e) = (
+        vtu.cell_array("bending_density").unwrap(),
+        vtu.cell_array("stretching_density").unwrap(),
+        vtu.cell_array("energy_density").unwrap(),
+    );
+    assert!((0..t).all(|i| e.values[i] == b.values[i] + s.values[i]));
+    assert!(s.values.iter().any(|&v| v > 0.0), "a displaced state stretches");
+    let meta: serde_json::Value = serde_json::from_str(&vtu.metadata[0].1).unwrap();
+    assert_eq!((vtu.metadata[0].0.as_str(), &meta), ("summary", &summary));
+
+    // Through the text format and back, bit for bit; and through a file.
+    assert_eq!(parse(&to_string(&vtu), "state").expect("parse"), vtu);
+    let path = scratch_dir("state").join("sheet.vtu");
+    write_state_vtu(&path, &ridge, &q, &summary).expect("write");
+    assert_eq!(read_vtu(&path).expect("read"), vtu);
+
+    // The sheet read back has the same material mesh and starts at the written positions.
+    let back = sheet_from_vtu(&vtu).expect("sheet");
+    assert_eq!(back.mesh.material, sheet.mesh.material);
+    assert_eq!(back.mesh.triangles, sheet.mesh.triangles);
+    assert_eq!(back.x0, x);
+
+    let mut bad = vtu.clone();
+    bad.point_data.retain(|a| a.name != "material");
+    assert_eq!(sheet_from_vtu(&bad).err(), Some(SheetFromVtuError::NoMaterial));
+    let mut bad = vtu.clone();
+    bad.point_data[0].values[7] = f64::NAN;
+    assert_eq!(sheet_from_vtu(&bad).err(), Some(SheetFromVtuError::NonFiniteMaterial { point: 3 }));
+}

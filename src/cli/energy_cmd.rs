@@ -2,11 +2,12 @@
 
 use super::{CliError, print_json};
 use crate::energy::{Material, Model};
-use crate::io::vtu::read_vtu;
-use crate::mesh::Mesh;
-use crate::sheet::Sheet;
+use crate::error::InputError;
+use crate::io::state::sheet_from_vtu;
+use crate::io::vtu::{VtuError, read_vtu};
 use std::path::PathBuf;
 
+/// Options of `ridgesim energy`.
 #[derive(clap::Args, Debug)]
 pub struct EnergyArgs {
     /// A .vtu whose points are the current positions and whose 2-component point field
@@ -22,43 +23,63 @@ pub struct EnergyArgs {
     /// Poisson ratio of the bending energy.
     #[arg(long = "nu-b", default_value_t = 0.0, allow_hyphen_values = true)]
     pub nu_b: f64,
+    /// Print the result as JSON on stdout.
     #[arg(long)]
     pub json: bool,
 }
 
+/// The energy terms, as printed with `--json`.
+#[derive(serde::Serialize)]
+struct EnergyTerms {
+    bending: f64,
+    stretching: f64,
+    total: f64,
+}
+
+/// The result printed with `--json`.
+#[derive(serde::Serialize)]
+struct EnergySummary {
+    ridgesim_version: &'static str,
+    mesh: String,
+    material: Material,
+    nodes: usize,
+    triangles: usize,
+    energy: EnergyTerms,
+    gradient_norm: f64,
+    free_edges: &'static str,
+}
+
+/// A --mesh file that is missing or unusable is bad input naming `mesh` (exit 2); other
+/// failures to read it stay I/O failures (exit 3).
+fn mesh_error(e: VtuError) -> CliError {
+    match &e {
+        VtuError::Io { source, .. } if source.kind() != std::io::ErrorKind::NotFound => e.into(),
+        _ => InputError::new("mesh", e.to_string()).into(),
+    }
+}
+
+/// Read the configuration, evaluate its energy terms and gradient at rest, print them.
 pub fn run(a: EnergyArgs) -> Result<(), CliError> {
     let material = Material::new(a.lambda, a.nu, a.nu_b)?;
-    let vtu = read_vtu(&a.mesh)?;
+    let vtu = read_vtu(&a.mesh).map_err(mesh_error)?;
     let name = a.mesh.display().to_string();
-    let field = vtu
-        .point_array("material")
-        .ok_or_else(|| CliError::Input(crate::error::InputError::new("mesh", format!("{name}: no point field 'material' (2 components: the material coordinates)"))))?;
-    if field.components != 2 {
-        return Err(CliError::Input(crate::error::InputError::new("mesh", format!("{name}: point field 'material' has {} components, expected 2", field.components))));
-    }
-    let material_xy: Vec<[f64; 2]> = field.values.chunks(2).map(|c| [c[0], c[1]]).collect();
-    if material_xy.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
-        return Err(CliError::Input(crate::error::InputError::new("mesh", format!("{name}: point field 'material' has a non-finite value"))));
-    }
-    let mesh = Mesh { material: material_xy, triangles: vtu.triangles.clone() };
-    let sheet = Sheet::new(mesh, vtu.points.clone(), vec![], &|_, _| None).map_err(|e| CliError::Input(crate::error::InputError::new("mesh", format!("{name}: {e}"))))?;
+    let sheet = sheet_from_vtu(&vtu).map_err(|e| InputError::new("mesh", format!("{name}: {e}")))?;
     let model = Model::new(sheet, material);
-    let q = vec![0.0; model.n_dofs()];
     let mut g = vec![0.0; model.n_dofs()];
-    let e = model.energy_gradient(&q, &mut g);
+    let e = model.energy_gradient(&vec![0.0; model.n_dofs()], &mut g);
     let gn = Model::gradient_norm(&g);
-    let summary = serde_json::json!({
-        "ridgesim_version": super::VERSION,
-        "mesh": name,
-        "material": material,
-        "nodes": model.sheet.n_nodes(),
-        "triangles": model.sheet.mesh.triangles.len(),
-        "energy": { "bending": e.bending, "stretching": e.stretching, "total": e.total },
-        "gradient_norm": gn,
-        "free_edges": "bending fit uses a zero-height ghost (the own vertex reflected across the edge in the triangle's plane)",
-    });
     if a.json {
-        print_json(&summary);
+        let s = EnergySummary {
+            ridgesim_version: super::VERSION,
+            mesh: name,
+            material,
+            nodes: model.sheet.n_nodes(),
+            triangles: model.sheet.mesh.triangles.len(),
+            energy: EnergyTerms { bending: e.bending, stretching: e.stretching, total: e.total },
+            gradient_norm: gn,
+            free_edges: "bending fit uses a zero-height ghost (the own vertex reflected across the edge in the triangle's plane)",
+        };
+        print_json(&serde_json::to_value(&s).unwrap_or_default());
     } else {
         println!("ridgesim {} — energy of {name} (λ = {:e}, ν = {}, ν_b = {})", super::VERSION, a.lambda, a.nu, a.nu_b);
         println!("  energy.bending    {:.10e}", e.bending);

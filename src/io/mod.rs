@@ -1,5 +1,6 @@
-//! File input/output: mesh formats and crash-safe file writing.
+//! File input/output: mesh formats, sheet states as meshes, and crash-safe file writing.
 
+pub mod state;
 pub mod vtu;
 
 use std::fs::{self, File};

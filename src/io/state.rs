@@ -1,0 +1,127 @@
+//! Sheet states as `.vtu` meshes, and sheets read back from them.
+//!
+//! [`sheet_vtu`] writes a configuration of a sheet (positions, material coordinates, dof
+//! counts, triangle areas and fit conditions); [`state_vtu`] adds the displacement and the
+//! per-triangle energy densities, strain and curvature of a state `q` of a ridge. Both embed a
+//! JSON summary as the metadata comment `<!-- ridgesim:summary=… -->`. [`sheet_from_vtu`] is
+//! the inverse used by `ridgesim energy`: a sheet whose material coordinates come from the
+//! point field `material` and whose start positions are the file's points.
+
+use super::vtu::{DataArray, VtuError, VtuMesh, write_vtu};
+use crate::config::Ridge;
+use crate::mesh::Mesh;
+use crate::sheet::{Sheet, SheetError};
+use crate::vec3::Vec3;
+use serde::Serialize;
+use std::path::Path;
+
+/// The metadata key under which the summary is stored.
+pub const SUMMARY_KEY: &str = "summary";
+
+/// A configuration `x` of `sheet` as a VTU mesh: the positions `x` as points, the triangles,
+/// the point fields `material` (2 components) and `dofs` (free dofs of each node), the cell
+/// fields `area` and `fit_condition` (of the bending fit), and `summary` as compact JSON in
+/// the metadata entry [`SUMMARY_KEY`].
+///
+/// The JSON is that of `serde_json::Value` (object keys sorted), whatever type `summary` is.
+/// A summary that cannot be represented as JSON (a map with non-string keys) is stored as
+/// `{"summary_error": "<why>"}`.
+pub fn sheet_vtu(sheet: &Sheet, x: &[Vec3], summary: &impl Serialize) -> VtuMesh {
+    let summary = match serde_json::to_value(summary) {
+        Ok(v) => v.to_string(),
+        Err(e) => serde_json::json!({ "summary_error": e.to_string() }).to_string(),
+    };
+    VtuMesh {
+        points: x.to_vec(),
+        triangles: sheet.mesh.triangles.clone(),
+        point_data: vec![
+            DataArray { name: "material".into(), components: 2, values: sheet.mesh.material.iter().flat_map(|p| *p).collect() },
+            DataArray { name: "dofs".into(), components: 1, values: sheet.dof_count.iter().map(|&k| k as f64).collect() },
+        ],
+        cell_data: vec![
+            DataArray { name: "area".into(), components: 1, values: sheet.stretch.iter().map(|s| s.area).collect() },
+            DataArray { name: "fit_condition".into(), components: 1, values: sheet.bend.iter().map(|b| b.condition).collect() },
+        ],
+        metadata: vec![(SUMMARY_KEY.into(), summary)],
+    }
+}
+
+/// The state `q` (reduced dofs) of `ridge` as a VTU mesh: [`sheet_vtu`] at the positions of
+/// `q`, plus the point field `displacement` (3 components, from the start positions) and the
+/// cell fields `bending_density`, `stretching_density`, `energy_density` (their sum; energy
+/// per unit material area), `strain` (Green strain ε₁₁, ε₁₂, ε₂₂) and `curvature` (C₁₁, C₁₂,
+/// C₂₂), both in material coordinates.
+pub fn state_vtu(ridge: &Ridge, q: &[f64], summary: &impl Serialize) -> VtuMesh {
+    let sheet = &ridge.model.sheet;
+    let x = sheet.positions(q);
+    let f = ridge.model.triangle_fields(q);
+    let mut vtu = sheet_vtu(sheet, &x, summary);
+    vtu.point_data.push(DataArray {
+        name: "displacement".into(),
+        components: 3,
+        values: x.iter().zip(&sheet.x0).flat_map(|(a, b)| crate::vec3::sub(*a, *b)).collect(),
+    });
+    let total: Vec<f64> = f.bending_density.iter().zip(&f.stretching_density).map(|(a, b)| a + b).collect();
+    vtu.cell_data.extend([
+        DataArray { name: "bending_density".into(), components: 1, values: f.bending_density },
+        DataArray { name: "stretching_density".into(), components: 1, values: f.stretching_density },
+        DataArray { name: "energy_density".into(), components: 1, values: total },
+        DataArray { name: "strain".into(), components: 3, values: f.strain.iter().flatten().copied().collect() },
+        DataArray { name: "curvature".into(), components: 3, values: f.curvature.iter().flatten().copied().collect() },
+    ]);
+    vtu
+}
+
+/// Write [`state_vtu`] of `ridge` at `q` to `path`, atomically (see [`write_vtu`]).
+pub fn write_state_vtu(path: &Path, ridge: &Ridge, q: &[f64], summary: &impl Serialize) -> Result<(), VtuError> {
+    write_vtu(path, &state_vtu(ridge, q, summary))
+}
+
+/// Why a `.vtu` mesh does not describe a sheet ([`sheet_from_vtu`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SheetFromVtuError {
+    /// The mesh has no point field `material`.
+    #[error("no point field 'material' (2 components: the material coordinates)")]
+    NoMaterial,
+    /// The point field `material` does not have 2 components.
+    #[error("point field 'material' has {components} components, expected 2")]
+    MaterialComponents {
+        /// The number of components it has.
+        components: usize,
+    },
+    /// The point field `material` does not have one entry per point.
+    #[error("point field 'material' has {entries} entries, but there are {points} points")]
+    MaterialCount {
+        /// Its number of entries.
+        entries: usize,
+        /// The number of points.
+        points: usize,
+    },
+    /// A material coordinate is NaN or infinite.
+    #[error("point field 'material' has a non-finite value at point {point}")]
+    NonFiniteMaterial {
+        /// The first point with one.
+        point: usize,
+    },
+    /// The mesh is not a valid sheet (bad triangles, a singular bending fit, …).
+    #[error(transparent)]
+    Sheet(#[from] SheetError),
+}
+
+/// The free sheet (no constraint planes) that `vtu` describes: material coordinates from the
+/// 2-component point field `material`, start positions from the points, triangles as they are.
+pub fn sheet_from_vtu(vtu: &VtuMesh) -> Result<Sheet, SheetFromVtuError> {
+    let field = vtu.point_array("material").ok_or(SheetFromVtuError::NoMaterial)?;
+    if field.components != 2 {
+        return Err(SheetFromVtuError::MaterialComponents { components: field.components });
+    }
+    if field.values.len() != 2 * vtu.points.len() {
+        return Err(SheetFromVtuError::MaterialCount { entries: field.values.len() / 2, points: vtu.points.len() });
+    }
+    let material: Vec<[f64; 2]> = field.values.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+    if let Some(point) = material.iter().position(|p| !p[0].is_finite() || !p[1].is_finite()) {
+        return Err(SheetFromVtuError::NonFiniteMaterial { point });
+    }
+    let mesh = Mesh { material, triangles: vtu.triangles.clone() };
+    Ok(Sheet::new(mesh, vtu.points.clone(), vec![], &|_, _| None)?)
+}
