@@ -201,7 +201,3 @@ pub(crate) fn show_progress(quiet: bool, json: bool) -> bool {
     !quiet && !json && std::io::IsTerminal::is_terminal(&std::io::stderr())
 }
 
-#[doc(hidden)]
-pub fn sheet_vtu_compat(sheet: &crate::sheet::Sheet, x: &[crate::vec3::Vec3], meta: &serde_json::Value) -> crate::io::vtu::VtuMesh {
-    mesh_cmd::sheet_vtu(sheet, x, meta)
-}
