@@ -260,6 +260,10 @@ pub fn signed_area(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
 }
 
+/// The triangles on either side of each undirected edge (low, high): see
+/// [`Mesh::edge_triangles`].
+pub type EdgeTriangles = std::collections::BTreeMap<(usize, usize), Vec<usize>>;
+
 /// Mesh statistics for reports (issue 2).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct MeshQuality {
@@ -319,9 +323,12 @@ impl Mesh {
         Ok(())
     }
 
-    /// Map from each undirected edge (low, high) to the triangles on either side.
-    pub fn edge_triangles(&self) -> Result<std::collections::HashMap<(usize, usize), Vec<usize>>, MeshError> {
-        let mut map: std::collections::HashMap<(usize, usize), Vec<usize>> = std::collections::HashMap::new();
+    /// Map from each undirected edge (low, high) to the triangles on either side (in triangle
+    /// order). A `BTreeMap`, so iterating it visits the edges in the same (sorted) order in every
+    /// run: a `HashMap`'s random order once made the order of a node's mirror planes, hence its
+    /// constraint basis, differ in the last bits from run to run.
+    pub fn edge_triangles(&self) -> Result<EdgeTriangles, MeshError> {
+        let mut map = EdgeTriangles::new();
         for (t, tri) in self.triangles.iter().enumerate() {
             for k in 0..3 {
                 let (a, b) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);

@@ -16,6 +16,7 @@ pub struct RidgeObservables {
     pub flank_displacement: [f64; 2],
 }
 
+/// Vertex distance, vertex insets and flank displacement of the state with positions `x`.
 pub fn ridge_observables(ridge: &Ridge, x: &[Vec3]) -> RidgeObservables {
     let [a, b] = ridge.mesh.vertex_nodes;
     let mut insets = [0.0; 2];
@@ -56,25 +57,29 @@ pub struct RidgeProfile {
     pub ratio: Vec<f64>,
     /// Bisector u = 0: positions v and transverse curvature C_vv.
     pub bisector_v: Vec<f64>,
+    /// Bisector transverse curvature C_vv, one per entry of `bisector_v`.
     pub bisector_curvature: Vec<f64>,
 }
 
 /// Averages of per-triangle fields over the triangles touching both ends of each segment.
 fn line_averages(ridge: &Ridge, line: &[usize], strain: &[[f64; 3]], curvature: &[[f64; 3]]) -> Vec<([f64; 3], [f64; 3])> {
     let mesh = &ridge.model.sheet.mesh;
-    let mut node_tris: std::collections::HashMap<usize, Vec<usize>> = std::collections::HashMap::new();
+    // Triangles of each line node, in triangle order (an index array: no hash order).
+    let mut on_line = vec![false; mesh.material.len()];
+    for &n in line {
+        on_line[n] = true;
+    }
+    let mut node_tris: Vec<Vec<usize>> = vec![Vec::new(); mesh.material.len()];
     for (t, tri) in mesh.triangles.iter().enumerate() {
         for &n in tri {
-            if line.contains(&n) {
-                node_tris.entry(n).or_default().push(t);
+            if on_line[n] {
+                node_tris[n].push(t);
             }
         }
     }
     line.windows(2)
         .map(|w| {
-            let empty = Vec::new();
-            let tris: Vec<usize> =
-                node_tris.get(&w[0]).unwrap_or(&empty).iter().copied().filter(|t| mesh.triangles[*t].contains(&w[1])).collect();
+            let tris: Vec<usize> = node_tris[w[0]].iter().copied().filter(|t| mesh.triangles[*t].contains(&w[1])).collect();
             let mut e = [0.0; 3];
             let mut c = [0.0; 3];
             for &t in &tris {
@@ -88,30 +93,59 @@ fn line_averages(ridge: &Ridge, line: &[usize], strain: &[[f64; 3]], curvature: 
         .collect()
 }
 
+/// The ridge-line and bisector profiles of the state `q` (the `x` argument is unused; kept for
+/// the callers' convenience): per mesh segment of each line, the fields averaged over the
+/// triangles that touch both of its ends.
 pub fn ridge_profile(ridge: &Ridge, q: &[f64], _x: &[Vec3]) -> RidgeProfile {
     let fields = ridge.model.triangle_fields(q);
     let h = ridge.model.material.thickness();
     let material = &ridge.model.sheet.mesh.material;
     let line = &ridge.mesh.ridge_line;
-    let mut p = RidgeProfile::default();
+    let (mut s, mut strain, mut curvature, mut longitudinal) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (k, (e, c)) in line_averages(ridge, line, &fields.strain, &fields.curvature).into_iter().enumerate() {
         let u = 0.5 * (material[line[k]][0] + material[line[k + 1]][0]);
-        p.s.push(u + 0.5);
-        p.strain.push(e[0]);
-        p.curvature.push(c[2]);
-        p.longitudinal_curvature.push(c[0]);
-        p.ratio.push(e[0].abs() / (h * c[2].abs()).max(1e-300));
+        s.push(u + 0.5);
+        strain.push(e[0]);
+        curvature.push(c[2]);
+        longitudinal.push(c[0]);
     }
     let bis = &ridge.mesh.bisector;
+    let (mut bisector_v, mut bisector_curvature) = (Vec::new(), Vec::new());
     for (k, (_, c)) in line_averages(ridge, bis, &fields.strain, &fields.curvature).into_iter().enumerate() {
-        p.bisector_v.push(0.5 * (material[bis[k]][1] + material[bis[k + 1]][1]));
-        p.bisector_curvature.push(c[2]);
+        bisector_v.push(0.5 * (material[bis[k]][1] + material[bis[k + 1]][1]));
+        bisector_curvature.push(c[2]);
     }
-    p
+    RidgeProfile::new(s, strain, curvature, longitudinal, h, bisector_v, bisector_curvature)
 }
 
 impl RidgeProfile {
-    /// Full width at half maximum of |C_⊥| on the bisector (the ridge width, MODEL.md §7).
+    /// A profile from plain data (what [`ridge_profile`] builds from a state, and what tests
+    /// feed the analysis with): per ridge-line segment its position `s`, longitudinal strain,
+    /// transverse and longitudinal curvature; the thickness `h` for the ratio
+    /// |ε_ss| / (h |C_⊥|); per bisector segment its position v and transverse curvature.
+    ///
+    /// # Panics
+    /// If the ridge-line columns or the two bisector columns differ in length.
+    pub fn new(
+        s: Vec<f64>,
+        strain: Vec<f64>,
+        curvature: Vec<f64>,
+        longitudinal_curvature: Vec<f64>,
+        h: f64,
+        bisector_v: Vec<f64>,
+        bisector_curvature: Vec<f64>,
+    ) -> RidgeProfile {
+        assert!(strain.len() == s.len() && curvature.len() == s.len() && longitudinal_curvature.len() == s.len());
+        assert_eq!(bisector_v.len(), bisector_curvature.len());
+        let ratio = strain.iter().zip(&curvature).map(|(e, c)| e.abs() / (h * c.abs()).max(1e-300)).collect();
+        RidgeProfile { s, strain, curvature, longitudinal_curvature, ratio, bisector_v, bisector_curvature }
+    }
+
+
+    /// Full width at half maximum of |C_⊥| on the bisector (the ridge width, MODEL.md §7):
+    /// from the peak outward on each side, the first point below half the peak, its position
+    /// interpolated linearly between the samples around it; a side that never drops below half
+    /// counts up to its last sample. NaN for an empty bisector.
     pub fn ridge_width(&self) -> f64 {
         let c: Vec<f64> = self.bisector_curvature.iter().map(|c| c.abs()).collect();
         let Some((imax, &cmax)) = c.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)) else { return f64::NAN };
@@ -141,13 +175,14 @@ impl RidgeProfile {
     }
 
     /// Peak of |ε_ss|/(h C_⊥) over the middle of the ridge (0.1 ≤ s ≤ 0.9, away from the vertex
-    /// cores, without the two midpoint segments).
+    /// cores, without the two midpoint segments: indices len/2 − 1 and len/2); 0 if none.
     pub fn max_ratio(&self) -> f64 {
         (0..self.s.len()).filter(|&i| (self.s[i] - 0.5).abs() <= 0.4 && !self.at_midpoint(i)).map(|i| self.ratio[i]).fold(0.0, f64::max)
     }
 
-    /// Position of a new transverse ridge: the peak of |C_ss| away from the vertex cores, as a
-    /// fraction of the ridge length from the nearer vertex.
+    /// Position of a new transverse ridge: the peak of |C_ss| away from the vertex cores
+    /// (segments with |s − ½| ≤ 0.45), as a fraction of the ridge length from the nearer vertex,
+    /// min(s, 1 − s) of the peak segment. NaN if no segment qualifies.
     pub fn buckle_position(&self) -> f64 {
         let best = self
             .s
@@ -158,9 +193,9 @@ impl RidgeProfile {
         best.map_or(f64::NAN, |(s, _)| s.min(1.0 - s))
     }
 
-    /// CSV text of the ridge-line profile.
-    /// Longitudinal strain and transverse curvature near the ridge midpoint: the mean over the
-    /// two segments on either side of the midpoint pair (which carry the mesh dimple).
+    /// Longitudinal strain and |transverse curvature| near the ridge midpoint: the mean over the
+    /// two segments on either side of the midpoint pair (which carry the mesh dimple), i.e.
+    /// indices len/2 − 2 and len/2 + 1. NaN for fewer than four segments.
     pub fn near_midpoint(&self) -> (f64, f64) {
         let mid = self.s.len() / 2;
         if mid < 2 || mid + 1 >= self.s.len() {
@@ -172,6 +207,7 @@ impl RidgeProfile {
         (e, c)
     }
 
+    /// CSV text of the ridge-line profile.
     pub fn ridge_csv(&self) -> String {
         let mut out = String::from("s,strain_ss,curvature_perp,curvature_ss,ratio_over_h\n");
         for i in 0..self.s.len() {
@@ -181,6 +217,7 @@ impl RidgeProfile {
         out
     }
 
+    /// CSV text of the bisector profile.
     pub fn bisector_csv(&self) -> String {
         let mut out = String::from("v,curvature_perp\n");
         for i in 0..self.bisector_v.len() {

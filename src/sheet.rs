@@ -254,7 +254,9 @@ impl Sheet {
         assert_eq!(start.len(), n, "one start position per node");
         let edges = mesh.edge_triangles()?;
         let mut node_planes: Vec<Vec<usize>> = vec![Vec::new(); n];
-        let mut boundary_plane = std::collections::HashMap::new();
+        // Sorted maps: `edges` is visited in key order, so each node's planes (and with them
+        // its constraint basis) come out in the same order in every run.
+        let mut boundary_plane = std::collections::BTreeMap::new();
         for (&(a, b), tris) in &edges {
             if tris.len() == 1
                 && let Some(p) = edge_plane(a, b)

@@ -96,6 +96,11 @@ pub struct TriangleFields {
     pub curvature: Vec<[f64; 3]>,
 }
 
+/// Component-wise sum of (bending, stretching) pairs.
+fn add_pair(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0 + b.0, a.1 + b.1)
+}
+
 const IDENTITY_METRIC: [[f64; 2]; 2] = [[1.0, 0.0], [0.0, 1.0]];
 
 /// The energy of one sheet: geometry, material, load, reference; the Hessian pattern built once.
@@ -187,7 +192,7 @@ impl Model {
     fn tip_energy(&self, x: &[Vec3]) -> f64 {
         match &self.load {
             Some(load) if load.strength > 0.0 => {
-                (0..x.len()).into_par_iter().map(|i| tip::evaluate(load, self.sheet.lumped_area[i], x[i], false).0).sum()
+                crate::parallel::sum_f64(x.len(), |i| tip::evaluate(load, self.sheet.lumped_area[i], x[i], false).0)
             }
             _ => 0.0,
         }
@@ -196,10 +201,7 @@ impl Model {
     /// Energy terms at reduced coordinates q.
     pub fn energies(&self, q: &[f64]) -> Energies {
         let x = self.sheet.positions(q);
-        let (eb, es) = (0..self.sheet.mesh.triangles.len())
-            .into_par_iter()
-            .map(|t| self.element_energy(t, &x))
-            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let (eb, es) = crate::parallel::sum_chunks(self.sheet.mesh.triangles.len(), (0.0, 0.0), |t| self.element_energy(t, &x), add_pair);
         let ep = self.tip_energy(&x);
         Energies { bending: eb, stretching: es, potential: ep, total: eb + es + ep }
     }
@@ -233,38 +235,50 @@ impl Model {
             SyncSlice::new(h)
         });
         let grad_slice = SyncSlice::new(grad);
-        let mut total = Energies::default();
+        // Element energies land in a per-element buffer and are summed by `sum_chunks` in
+        // element order, as in `energies`: no scheduling-dependent reduction, and the same
+        // summation order whatever the colouring or thread count. Gradient and Hessian entries
+        // receive their contributions colour by colour (within a colour at most one element
+        // writes an entry), so their summation order is fixed too.
+        let n_tri = self.sheet.mesh.triangles.len();
+        let mut element_energies = vec![0.0; 2 * n_tri];
+        let energy_slice = SyncSlice::new(&mut element_energies);
         for color in &self.pattern.colors {
-            let part = color
-                .par_iter()
-                .map(|&t| {
-                    let t = t as usize;
-                    // SAFETY (both branches): elements of one colour share no node, so they
-                    // write disjoint gradient entries and disjoint Hessian columns.
-                    if want_h {
-                        let out = self.element(t, &x, kind);
-                        unsafe { self.pattern.scatter(&self.sheet, t, &out.grad, Some(&out.hess), &grad_slice, hess_slice.as_ref()) };
-                        (out.bending, out.stretching)
-                    } else {
-                        let (eb, es, g) = self.element_gradient(t, &x);
-                        unsafe { self.pattern.scatter(&self.sheet, t, &g, None, &grad_slice, None) };
-                        (eb, es)
-                    }
-                })
-                .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
-            total.bending += part.0;
-            total.stretching += part.1;
+            color.par_iter().for_each(|&t| {
+                let t = t as usize;
+                // SAFETY (both branches): elements of one colour share no node, so they
+                // write disjoint gradient entries and disjoint Hessian columns; element t alone
+                // writes energy slots 2t and 2t + 1.
+                let (eb, es) = if want_h {
+                    let out = self.element(t, &x, kind);
+                    unsafe { self.pattern.scatter(&self.sheet, t, &out.grad, Some(&out.hess), &grad_slice, hess_slice.as_ref()) };
+                    (out.bending, out.stretching)
+                } else {
+                    let (eb, es, g) = self.element_gradient(t, &x);
+                    unsafe { self.pattern.scatter(&self.sheet, t, &g, None, &grad_slice, None) };
+                    (eb, es)
+                };
+                unsafe {
+                    energy_slice.add(2 * t, eb);
+                    energy_slice.add(2 * t + 1, es);
+                }
+            });
         }
+        let (eb, es) = crate::parallel::sum_chunks(n_tri, (0.0, 0.0), |t| (element_energies[2 * t], element_energies[2 * t + 1]), add_pair);
+        let mut total = Energies { bending: eb, stretching: es, ..Default::default() };
         if let Some(load) = self.load.as_ref().filter(|l| l.strength > 0.0) {
-            total.potential = (0..x.len())
-                .into_par_iter()
-                .map(|i| {
-                    let (e, g, h) = tip::evaluate(load, self.sheet.lumped_area[i], x[i], kind == HessianKind::Projected);
-                    // SAFETY: each node writes only its own gradient entries and diagonal block.
-                    unsafe { self.pattern.scatter_node(&self.sheet, i, g, want_h.then_some(&h), &grad_slice, hess_slice.as_ref()) };
-                    e
-                })
-                .sum();
+            let mut node_energies = vec![0.0; x.len()];
+            let node_slice = SyncSlice::new(&mut node_energies);
+            (0..x.len()).into_par_iter().for_each(|i| {
+                let (e, g, h) = tip::evaluate(load, self.sheet.lumped_area[i], x[i], kind == HessianKind::Projected);
+                // SAFETY: each node writes only its own gradient entries, diagonal block and
+                // energy slot.
+                unsafe {
+                    self.pattern.scatter_node(&self.sheet, i, g, want_h.then_some(&h), &grad_slice, hess_slice.as_ref());
+                    node_slice.add(i, e);
+                }
+            });
+            total.potential = crate::parallel::sum_f64(x.len(), |i| node_energies[i]);
         }
         total.total = total.bending + total.stretching + total.potential;
         total
