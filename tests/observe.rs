@@ -1,0 +1,112 @@
+//! The profile analysis of `observe` (issue 9 item 8) on synthetic profiles with known answers:
+//! ridge width (FWHM of |C_⊥| on the bisector), buckle position (peak of |C_ss|) and the peak
+//! strain/curvature ratio with its documented exclusions.
+
+use ridgesim::observe::RidgeProfile;
+
+/// Midpoints of `n` equal segments of [a, b].
+fn midpoints(a: f64, b: f64, n: usize) -> Vec<f64> {
+    (0..n).map(|k| a + (b - a) * (k as f64 + 0.5) / n as f64).collect()
+}
+
+/// A profile with only a bisector.
+fn bisector(v: Vec<f64>, c: Vec<f64>) -> RidgeProfile {
+    RidgeProfile::new(vec![], vec![], vec![], vec![], 1.0, v, c)
+}
+
+/// A profile with only a ridge line (ratio from strain and curvature with h = 1).
+fn ridge_line(s: Vec<f64>, strain: Vec<f64>, curvature: Vec<f64>, longitudinal: Vec<f64>) -> RidgeProfile {
+    RidgeProfile::new(s, strain, curvature, longitudinal, 1.0, vec![], vec![])
+}
+
+#[test]
+fn ridge_width_of_a_gaussian_is_its_fwhm() {
+    let sigma = 0.03;
+    let fwhm = 2.0 * (2.0 * 2f64.ln()).sqrt() * sigma;
+    // Off-centre peak, negative sign (the width uses |C_⊥|), uneven sampling.
+    let v: Vec<f64> = midpoints(-0.5, 0.5, 1601).iter().map(|&x| x + 0.05 * x * x).collect();
+    let c: Vec<f64> = v.iter().map(|&x| -7.0 * (-(x - 0.013f64).powi(2) / (2.0 * sigma * sigma)).exp()).collect();
+    let w = bisector(v, c).ridge_width();
+    assert!((w - fwhm).abs() <= 1e-4 * fwhm, "width {w} vs FWHM {fwhm}");
+}
+
+#[test]
+fn ridge_width_of_a_tent_is_exact() {
+    // |C| = max(0, 1 − |v − v0|/a) peaking on a sample: half maximum at v0 ± a/2, inside
+    // linear pieces, so the interpolation is exact.
+    let v = midpoints(-0.5, 0.5, 333);
+    let (a, v0) = (0.1, v[150]);
+    let c: Vec<f64> = v.iter().map(|&x| (1.0 - (x - v0).abs() / a).max(0.0)).collect();
+    let w = bisector(v, c).ridge_width();
+    assert!((w - a).abs() < 1e-12, "width {w} vs {a}");
+}
+
+#[test]
+fn ridge_width_without_a_half_maximum_crossing_runs_to_the_ends() {
+    // Never below half the peak: the width is the whole sampled line.
+    let v = midpoints(-0.5, 0.5, 10);
+    let c: Vec<f64> = v.iter().map(|&x| 2.0 - x.abs()).collect();
+    let w = bisector(v.clone(), c).ridge_width();
+    assert!((w - (v[9] - v[0])).abs() < 1e-15, "width {w}");
+    assert!(bisector(vec![], vec![]).ridge_width().is_nan());
+}
+
+#[test]
+fn buckle_position_is_the_peak_of_the_longitudinal_curvature() {
+    let s = midpoints(0.0, 1.0, 200);
+    // A background, a bigger spike in the vertex core (s < 0.05, ignored) and the transverse
+    // ridge at s = 0.3025 (a sample point) with negative sign.
+    let bump = |centre: f64, x: f64| -3.0 * (-(x - centre).powi(2) / (2.0 * 0.01f64.powi(2))).exp();
+    let make = |centre: f64| -> Vec<f64> {
+        s.iter().map(|&x| 0.1 * (7.0 * x).sin() + bump(centre, x) + if x < 0.05 { 50.0 } else { 0.0 }).collect()
+    };
+    let zeros = vec![0.0; s.len()];
+    let ones = vec![1.0; s.len()];
+    let p = ridge_line(s.clone(), zeros.clone(), ones.clone(), make(0.3025));
+    assert_eq!(p.buckle_position(), 0.3025);
+    // On the far half: the distance from the nearer vertex (B).
+    let p = ridge_line(s.clone(), zeros.clone(), ones.clone(), make(0.8025));
+    assert!((p.buckle_position() - 0.1975).abs() < 1e-15, "{}", p.buckle_position());
+    // Nothing away from the vertex cores: NaN.
+    let p = ridge_line(vec![0.01, 0.99], vec![0.0; 2], vec![1.0; 2], vec![1.0; 2]);
+    assert!(p.buckle_position().is_nan());
+}
+
+#[test]
+fn max_ratio_skips_the_vertex_cores_and_the_midpoint_segments() {
+    let n = 100;
+    let s = midpoints(0.0, 1.0, n);
+    let curvature: Vec<f64> = s.iter().map(|&x| -2.0 - x).collect();
+    // Ratio 0.2 background; 0.61 at s = 0.305 (the known answer), 5 on the two midpoint
+    // segments (indices 49 and 50, the midpoint dimple) and 9 in a vertex core (s = 0.045).
+    let mut ratio = vec![0.2; n];
+    ratio[30] = 0.61;
+    ratio[n / 2 - 1] = 5.0;
+    ratio[n / 2] = 5.0;
+    ratio[4] = 9.0;
+    let strain: Vec<f64> = ratio.iter().zip(&curvature).map(|(r, c)| -r * c.abs()).collect();
+    let p = ridge_line(s.clone(), strain, curvature.clone(), vec![0.0; n]);
+    for (i, r) in ratio.iter().enumerate() {
+        assert!((p.ratio[i] - r).abs() <= 1e-15 * r, "ratio[{i}] = {} vs {r}", p.ratio[i]);
+    }
+    assert!((p.max_ratio() - 0.61).abs() < 1e-15, "max ratio {}", p.max_ratio());
+    // The segments next to the midpoint pair count.
+    let mut strain2 = p.strain.clone();
+    strain2[n / 2 + 1] = 0.9 * curvature[n / 2 + 1].abs();
+    let p2 = ridge_line(s, strain2, curvature, vec![0.0; n]);
+    assert!((p2.max_ratio() - 0.9).abs() < 1e-15, "max ratio {}", p2.max_ratio());
+}
+
+#[test]
+fn near_midpoint_averages_the_segments_beside_the_midpoint_pair() {
+    let n = 8;
+    let s = midpoints(0.0, 1.0, n);
+    let strain: Vec<f64> = (0..n).map(|i| i as f64).collect();
+    let curvature: Vec<f64> = (0..n).map(|i| -10.0 * i as f64).collect();
+    let (e, c) = ridge_line(s, strain, curvature, vec![0.0; n]).near_midpoint();
+    // Indices 2 and 5.
+    assert_eq!(e, 3.5);
+    assert_eq!(c, 35.0);
+    let (e, _) = ridge_line(vec![0.2, 0.5, 0.8], vec![0.0; 3], vec![1.0; 3], vec![0.0; 3]).near_midpoint();
+    assert!(e.is_nan());
+}
