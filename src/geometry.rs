@@ -11,7 +11,9 @@ use crate::vec3::{Vec3, cross, dot, normalize, sub};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Flanks {
+    /// The square sheet |u| + |v| ≤ ½ (corners C± at v = ±½).
     Short,
+    /// The kite with corners C± at v = ±1 (paper §4.4.2).
     Long,
 }
 
@@ -23,6 +25,7 @@ impl Flanks {
             Flanks::Long => 1.0,
         }
     }
+    /// The name used on the command line and in summaries.
     pub fn name(self) -> &'static str {
         match self {
             Flanks::Short => "short",
@@ -45,7 +48,9 @@ impl std::str::FromStr for Flanks {
 /// A plane {x : (x − point)·normal = 0}, |normal| = 1.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Plane {
+    /// A point of the plane.
     pub point: Vec3,
+    /// Unit normal.
     pub normal: Vec3,
 }
 
@@ -66,6 +71,7 @@ impl Plane {
         }
         r
     }
+    /// Signed distance (r − point)·normal.
     pub fn signed_distance(&self, r: Vec3) -> f64 {
         dot(sub(r, self.point), self.normal)
     }
@@ -77,7 +83,9 @@ pub const DIHEDRAL_RANGE_DEG: (f64, f64) = (60.0, 170.0);
 /// The ridge geometry: dihedral angle and flank length.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RidgeGeometry {
+    /// Dihedral angle between the flanks, degrees (90 = cube edge).
     pub dihedral_deg: f64,
+    /// Flank length.
     pub flanks: Flanks,
 }
 
@@ -91,6 +99,7 @@ pub struct SheetEdge {
 }
 
 impl SheetEdge {
+    /// The four sheet edges: A–C+, A–C−, B–C+, B–C− (index order of the mirror planes).
     pub const ALL: [SheetEdge; 4] = [
         SheetEdge { vertex_side: -1, flank_side: 1 },
         SheetEdge { vertex_side: -1, flank_side: -1 },
@@ -104,6 +113,7 @@ impl SheetEdge {
 }
 
 impl RidgeGeometry {
+    /// A validated geometry: the dihedral angle within [`DIHEDRAL_RANGE_DEG`].
     pub fn new(dihedral_deg: f64, flanks: Flanks) -> Result<Self, InputError> {
         let (lo, hi) = DIHEDRAL_RANGE_DEG;
         if !dihedral_deg.is_finite() || dihedral_deg < lo || dihedral_deg > hi {

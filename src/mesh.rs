@@ -19,7 +19,9 @@ use crate::geometry::{Flanks, RidgeGeometry, SheetEdge};
 /// A triangle mesh in material coordinates; triangles are counter-clockwise.
 #[derive(Clone, Debug)]
 pub struct Mesh {
+    /// Material coordinates (u, v) of the nodes.
     pub material: Vec<[f64; 2]>,
+    /// Node indices of each triangle, counter-clockwise.
     pub triangles: Vec<[usize; 3]>,
 }
 
@@ -86,9 +88,13 @@ impl Grading {
 /// What makes a mesh: the ridge geometry, the thickness and one resolution knob.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeshSpec {
+    /// Thickness aspect ratio λ.
     pub lambda: f64,
+    /// Poisson ratio (enters the thickness h, hence the vertex floor).
     pub nu: f64,
+    /// Flank length.
     pub flanks: Flanks,
+    /// The resolution knob N ≥ 1: spacing ∝ 1/N away from the vertex floor.
     pub resolution: u32,
 }
 
@@ -98,6 +104,7 @@ pub type NodeEdges = Vec<SheetEdge>;
 /// A ridge mesh with the bookkeeping the sheet needs.
 #[derive(Clone, Debug)]
 pub struct RidgeMesh {
+    /// The triangle mesh.
     pub mesh: Mesh,
     /// Sheet edges each node lies on.
     pub node_edges: Vec<NodeEdges>,
@@ -112,6 +119,7 @@ pub struct RidgeMesh {
 }
 
 impl MeshSpec {
+    /// Check the ranges: 1e-8 ≤ λ ≤ 0.1, −0.99 ≤ ν ≤ 0.499, 1 ≤ resolution ≤ 64.
     pub fn validate(&self) -> Result<(), InputError> {
         crate::error::positive("lambda", self.lambda)?;
         if self.lambda > 0.1 {
@@ -267,45 +275,46 @@ pub type EdgeTriangles = std::collections::BTreeMap<(usize, usize), Vec<usize>>;
 /// Mesh statistics for reports (issue 2).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct MeshQuality {
+    /// Number of nodes.
     pub nodes: usize,
+    /// Number of triangles.
     pub triangles: usize,
     /// Shortest and longest edge.
     pub min_spacing: f64,
+    /// Longest edge.
     pub max_spacing: f64,
     /// Largest ratio of linear sizes sqrt(area) of two triangles sharing an edge.
     pub worst_neighbour_ratio: f64,
+    /// Smallest triangle area.
     pub min_area: f64,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+/// Why a mesh is invalid.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MeshError {
     /// A triangle with non-positive area (inverted or degenerate), by index.
+    #[error("triangle {triangle} is inverted or degenerate (signed material area {area:e})")]
     Degenerate {
+        /// The triangle.
         triangle: usize,
+        /// Its signed material area.
         area: f64,
     },
+    /// A triangle refers to a node index out of range or repeats a node.
+    #[error("triangle {triangle} refers to a node that does not exist")]
     BadIndex {
+        /// The triangle.
         triangle: usize,
     },
     /// An edge shared by more than two triangles.
+    #[error("edge {a}–{b} is shared by more than two triangles")]
     NonManifold {
+        /// Lower node of the edge.
         a: usize,
+        /// Higher node of the edge.
         b: usize,
     },
 }
-
-impl std::fmt::Display for MeshError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            MeshError::Degenerate { triangle, area } => {
-                write!(f, "triangle {triangle} is inverted or degenerate (signed material area {area:e})")
-            }
-            MeshError::BadIndex { triangle } => write!(f, "triangle {triangle} refers to a node that does not exist"),
-            MeshError::NonManifold { a, b } => write!(f, "edge {a}–{b} is shared by more than two triangles"),
-        }
-    }
-}
-impl std::error::Error for MeshError {}
 
 impl Mesh {
     /// Reject inverted, degenerate or out-of-range triangles.
@@ -343,6 +352,7 @@ impl Mesh {
         Ok(map)
     }
 
+    /// Spacing, area and neighbour-size statistics.
     pub fn quality(&self) -> MeshQuality {
         let mut min_spacing = f64::INFINITY;
         let mut max_spacing = 0.0f64;

@@ -25,7 +25,9 @@ pub enum Opposite {
 /// curvature components (C₁₁, C₁₂, C₂₂) in material coordinates.
 #[derive(Clone, Copy, Debug)]
 pub struct BendStencil {
+    /// What stands opposite each of the triangle's three vertices.
     pub opposite: [Opposite; 3],
+    /// K: (C₁₁, C₁₂, C₂₂) = K·(heights of the three opposite points).
     pub fit: Mat3,
     /// Condition number (1-norm) of the normalised 6-point fit.
     pub condition: f64,
@@ -35,7 +37,9 @@ pub struct BendStencil {
 /// (F = Σ_a r_a β_aᵀ).
 #[derive(Clone, Copy, Debug)]
 pub struct StretchElement {
+    /// Material area of the triangle.
     pub area: f64,
+    /// Shape-function gradients β_a in material coordinates.
     pub beta: [[f64; 2]; 3],
 }
 
@@ -58,8 +62,11 @@ pub struct Element {
     pub points: [Option<StencilPoint>; 6],
 }
 
+/// A sheet ready for the energy: the mesh, its constraints in reduced coordinates
+/// (x = x₀ + P q), and per-triangle stretching data and bending stencils.
 #[derive(Clone, Debug)]
 pub struct Sheet {
+    /// The material mesh.
     pub mesh: Mesh,
     /// Start embedding x₀ (satisfies every constraint).
     pub x0: Vec<Vec3>,
@@ -69,49 +76,47 @@ pub struct Sheet {
     pub node_planes: Vec<Vec<usize>>,
     /// First reduced dof of each node and how many it has.
     pub dof_offset: Vec<usize>,
+    /// Number of reduced dofs of each node (3 free, 2 on one plane, 1 on two).
     pub dof_count: Vec<u8>,
     /// Orthonormal basis of each node's allowed motion (columns).
     pub basis: Vec<[Vec3; 3]>,
+    /// Total number of reduced dofs.
     pub n_dofs: usize,
+    /// Stretching data, one per triangle.
     pub stretch: Vec<StretchElement>,
+    /// Bending stencils, one per triangle.
     pub bend: Vec<BendStencil>,
+    /// Assembly elements, one per triangle.
     pub elements: Vec<Element>,
+    /// Lumped material area of each node (a third of each incident triangle).
     pub lumped_area: Vec<f64>,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+/// Why a sheet cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SheetError {
-    Mesh(MeshError),
+    /// The mesh is invalid.
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
     /// The six-point fit is singular or badly conditioned (points on a conic).
+    #[error(
+        "triangle {triangle}: the 6-point curvature fit is singular or ill-conditioned \
+         (condition number {condition:.3e}); its neighbours lie on a conic — remesh there"
+    )]
     BendingFit {
+        /// The triangle whose fit fails.
         triangle: usize,
+        /// Condition number of its normalised fit (infinite when singular).
         condition: f64,
     },
     /// A node is confined to planes whose intersection leaves no motion or is inconsistent.
+    #[error("node {node}: {message}")]
     Constraint {
+        /// The node.
         node: usize,
+        /// What is wrong with its planes.
         message: String,
     },
-}
-
-impl std::fmt::Display for SheetError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            SheetError::Mesh(e) => write!(f, "{e}"),
-            SheetError::BendingFit { triangle, condition } => write!(
-                f,
-                "triangle {triangle}: the 6-point curvature fit is singular or ill-conditioned \
-                 (condition number {condition:.3e}); its neighbours lie on a conic — remesh there"
-            ),
-            SheetError::Constraint { node, message } => write!(f, "node {node}: {message}"),
-        }
-    }
-}
-impl std::error::Error for SheetError {}
-impl From<MeshError> for SheetError {
-    fn from(e: MeshError) -> Self {
-        SheetError::Mesh(e)
-    }
 }
 
 /// Largest accepted condition number of the normalised fit (MODEL.md §3 sees ≲ 30).
@@ -390,6 +395,7 @@ impl Sheet {
         Element { nodes, points }
     }
 
+    /// Number of mesh nodes.
     pub fn n_nodes(&self) -> usize {
         self.mesh.material.len()
     }

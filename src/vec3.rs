@@ -1,32 +1,41 @@
 //! Small fixed-size vector helpers used by the element kernels.
 
+/// A 3-vector.
 pub type Vec3 = [f64; 3];
+/// A 3×3 matrix, row-major (m[i] is row i).
 pub type Mat3 = [[f64; 3]; 3];
 
+/// a + b.
 #[inline]
 pub fn add(a: Vec3, b: Vec3) -> Vec3 {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
+/// a − b.
 #[inline]
 pub fn sub(a: Vec3, b: Vec3) -> Vec3 {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
+/// s·a.
 #[inline]
 pub fn scale(s: f64, a: Vec3) -> Vec3 {
     [s * a[0], s * a[1], s * a[2]]
 }
+/// a·b.
 #[inline]
 pub fn dot(a: Vec3, b: Vec3) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
+/// a × b.
 #[inline]
 pub fn cross(a: Vec3, b: Vec3) -> Vec3 {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
+/// Euclidean length |a|.
 #[inline]
 pub fn norm(a: Vec3) -> f64 {
     dot(a, a).sqrt()
 }
+/// a/|a| (non-finite for a = 0).
 #[inline]
 pub fn normalize(a: Vec3) -> Vec3 {
     scale(1.0 / norm(a), a)
@@ -50,8 +59,10 @@ pub fn mat_t_vec(m: &Mat3, a: Vec3) -> Vec3 {
 pub fn skew(a: Vec3) -> Mat3 {
     [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
 }
+/// The identity matrix.
 pub const IDENTITY: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
+/// The zero matrix.
 pub const ZERO3: Mat3 = [[0.0; 3]; 3];
 
 /// a bᵀ.
@@ -59,6 +70,7 @@ pub const ZERO3: Mat3 = [[0.0; 3]; 3];
 pub fn outer(a: Vec3, b: Vec3) -> Mat3 {
     [scale(a[0], b), scale(a[1], b), scale(a[2], b)]
 }
+/// Matrix product A B.
 #[inline]
 pub fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
     let mut c = ZERO3;
@@ -69,6 +81,7 @@ pub fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
     }
     c
 }
+/// Aᵀ.
 #[inline]
 pub fn transpose(a: &Mat3) -> Mat3 {
     [[a[0][0], a[1][0], a[2][0]], [a[0][1], a[1][1], a[2][1]], [a[0][2], a[1][2], a[2][2]]]

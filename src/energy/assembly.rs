@@ -17,6 +17,7 @@ pub struct SyncSlice {
 unsafe impl Sync for SyncSlice {}
 unsafe impl Send for SyncSlice {}
 impl SyncSlice {
+    /// Wrap a slice; the caller keeps it alive and unaliased while the wrapper is used.
     pub fn new(s: &mut [f64]) -> SyncSlice {
         SyncSlice { ptr: s.as_mut_ptr(), len: s.len() }
     }
@@ -29,9 +30,14 @@ impl SyncSlice {
     }
 }
 
+/// The node-blocked sparsity pattern of the Hessian in reduced coordinates (both triangles,
+/// sorted rows), the per-element scatter slots and the element colouring.
 pub struct HessianPattern {
+    /// Matrix dimension (number of reduced dofs).
     pub n: usize,
+    /// CSC column pointers.
     pub col_ptr: Vec<usize>,
+    /// CSC row indices, sorted within each column.
     pub row_idx: Vec<usize>,
     nbr_start: Vec<usize>,
     /// Row offset within a column of node m of the block of its neighbour in slot s.
@@ -44,6 +50,7 @@ pub struct HessianPattern {
 }
 
 impl HessianPattern {
+    /// The pattern of `sheet`'s elements and a greedy colouring (deterministic: element order).
     pub fn new(sheet: &Sheet) -> HessianPattern {
         let nn = sheet.n_nodes();
         let mut nbrs: Vec<Vec<usize>> = (0..nn).map(|i| vec![i]).collect();
@@ -113,22 +120,27 @@ impl HessianPattern {
         HessianPattern { n: sheet.n_dofs, col_ptr, row_idx, nbr_start, row_offset, self_slot, element_slots, colors }
     }
 
+    /// Number of stored entries.
     pub fn nnz(&self) -> usize {
         self.row_idx.len()
     }
 
+    /// The pattern as an owned faer symbolic matrix.
     pub fn symbolic(&self) -> faer::sparse::SymbolicSparseColMat<usize> {
         faer::sparse::SymbolicSparseColMat::new_checked(self.n, self.n, self.col_ptr.clone(), None, self.row_idx.clone())
     }
 
+    /// The pattern as a borrowed faer symbolic matrix.
     pub fn symbolic_ref(&self) -> faer::sparse::SymbolicSparseColMatRef<'_, usize> {
         faer::sparse::SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx)
     }
 
+    /// A faer matrix with these values (in pattern order).
     pub fn matrix(&self, values: Vec<f64>) -> faer::sparse::SparseColMat<usize, f64> {
         faer::sparse::SparseColMat::new(self.symbolic(), values)
     }
 
+    /// A borrowed faer matrix with these values (in pattern order).
     pub fn matrix_ref<'a>(&'a self, values: &'a [f64]) -> faer::sparse::SparseColMatRef<'a, usize, f64> {
         faer::sparse::SparseColMatRef::new(self.symbolic_ref(), values)
     }

@@ -8,17 +8,22 @@
 
 use crate::vec3::{Mat3, Vec3, ZERO3, add, cross, diag, dot, mat_axpy, mat_mul, norm, outer, scale, skew, sub, transpose};
 
+/// Constants of one bending element.
 #[derive(Clone, Copy, Debug)]
 pub struct BendParams {
     /// κ · A (material area).
     pub weight: f64,
+    /// Bending Poisson ratio ν_b.
     pub nu_b: f64,
 }
 
+/// Energy, gradient and (when asked) Hessian of one bending element.
 pub struct BendOut {
+    /// Element bending energy.
     pub energy: f64,
     /// Gradient per stencil point: three own, three opposite (zero for a free ghost).
     pub grad: [Vec3; 6],
+    /// Hessian blocks H[p][q] between stencil points (zero when not asked).
     pub hess: [[Mat3; 6]; 6],
 }
 
@@ -41,6 +46,7 @@ pub fn curvature(fit: &Mat3, own: &[Vec3; 3], opp: &[Option<Vec3>; 3]) -> Vec3 {
     mv(fit, z)
 }
 
+/// Bending energy of one element (no derivatives).
 pub fn energy(p: BendParams, fit: &Mat3, c0: &Vec3, own: &[Vec3; 3], opp: &[Option<Vec3>; 3]) -> f64 {
     let dc = sub(curvature(fit, own, opp), *c0);
     0.5 * p.weight * dot(dc, mv(&metric(p.nu_b), dc))

@@ -2,9 +2,13 @@
 //! reduced coordinates: stretching and bending per triangle (one element, one kernel call), the
 //! tip potential per node, and an optional shell reference state.
 
+/// Sparse Hessian pattern and conflict-free parallel scatter.
 pub mod assembly;
+/// Bending element (6-point quadratic fit).
 pub mod bend;
+/// Stretching element (linear triangle).
 pub mod stretch;
+/// Tip-forcing potential.
 pub mod tip;
 
 use crate::error::InputError;
@@ -18,6 +22,7 @@ pub use tip::TipLoad;
 /// Material constants in units of X and κ (MODEL.md §1): Yh = 1/λ², κ = 1.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Material {
+    /// Thickness aspect ratio λ = sqrt(κ/(Yh))/X.
     pub lambda: f64,
     /// Poisson ratio of the stretching energy.
     pub nu: f64,
@@ -26,6 +31,7 @@ pub struct Material {
 }
 
 impl Material {
+    /// Validated constants: λ > 0, −0.99 ≤ ν ≤ 0.499, −0.99 ≤ ν_b ≤ 0.99.
     pub fn new(lambda: f64, nu: f64, nu_b: f64) -> Result<Material, InputError> {
         crate::error::positive("lambda", lambda)?;
         crate::error::in_range("nu", nu, -0.99, 0.499)?;
@@ -46,11 +52,14 @@ impl Material {
 /// curvature C⁰ of a reference configuration; the energy of that configuration is zero.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reference {
+    /// Reference metric ḡ of each triangle.
     pub metric: Vec<[[f64; 2]; 2]>,
+    /// Reference curvature (C₁₁, C₁₂, C₂₂) of each triangle.
     pub curvature: Vec<Vec3>,
 }
 
 impl Reference {
+    /// The reference state of the configuration with positions `x` (its energy becomes zero).
     pub fn from_configuration(sheet: &Sheet, x: &[Vec3]) -> Reference {
         let mut metric = Vec::with_capacity(sheet.mesh.triangles.len());
         let mut curvature = Vec::with_capacity(sheet.mesh.triangles.len());
@@ -69,9 +78,13 @@ impl Reference {
 /// Energy terms, in units of κ.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Energies {
+    /// Bending energy.
     pub bending: f64,
+    /// Stretching energy.
     pub stretching: f64,
+    /// Tip-forcing potential energy.
     pub potential: f64,
+    /// Sum of the three.
     pub total: f64,
 }
 
@@ -88,7 +101,9 @@ pub enum HessianKind {
 /// Per-triangle fields for output (MODEL.md §7).
 #[derive(Clone, Debug, Default)]
 pub struct TriangleFields {
+    /// Bending energy per material area.
     pub bending_density: Vec<f64>,
+    /// Stretching energy per material area.
     pub stretching_density: Vec<f64>,
     /// Green strain (ε₁₁, ε₁₂, ε₂₂) in material coordinates.
     pub strain: Vec<[f64; 3]>,
@@ -105,10 +120,15 @@ const IDENTITY_METRIC: [[f64; 2]; 2] = [[1.0, 0.0], [0.0, 1.0]];
 
 /// The energy of one sheet: geometry, material, load, reference; the Hessian pattern built once.
 pub struct Model {
+    /// Mesh, constraints and element data.
     pub sheet: Sheet,
+    /// Material constants.
     pub material: Material,
+    /// Tip load, if any.
     pub load: Option<TipLoad>,
+    /// Shell reference state, if any (None: flat sheet).
     pub reference: Option<Reference>,
+    /// Sparsity pattern of the Hessian and the element colouring.
     pub pattern: HessianPattern,
 }
 
@@ -121,11 +141,13 @@ struct ElementOut {
 }
 
 impl Model {
+    /// The unloaded flat-sheet model (build the Hessian pattern once).
     pub fn new(sheet: Sheet, material: Material) -> Model {
         let pattern = HessianPattern::new(&sheet);
         Model { sheet, material, load: None, reference: None, pattern }
     }
 
+    /// Number of reduced coordinates.
     pub fn n_dofs(&self) -> usize {
         self.sheet.n_dofs
     }

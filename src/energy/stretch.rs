@@ -9,13 +9,17 @@ use crate::vec3::{Mat3, Vec3, ZERO3, add, diag, dot, mat_axpy, outer, scale};
 pub struct StretchParams {
     /// A · Yh/(2(1−ν²)).
     pub weight: f64,
+    /// Poisson ratio ν.
     pub nu: f64,
 }
 
 /// Energy, gradient (one 3-vector per vertex) and, when asked, Hessian blocks H[a][b].
 pub struct StretchOut {
+    /// Element stretching energy.
     pub energy: f64,
+    /// Gradient with respect to each vertex position.
     pub grad: [Vec3; 3],
+    /// Hessian blocks H[a][b] (zero when not asked).
     pub hess: [[Mat3; 3]; 3],
 }
 
@@ -48,6 +52,7 @@ pub fn green_strain(beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r: &[Vec3; 3]) -
     strain(beta, gbar, r).1
 }
 
+/// Stretching energy of one element (no derivatives).
 pub fn energy(p: StretchParams, beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r: &[Vec3; 3]) -> f64 {
     let (_, e) = strain(beta, gbar, r);
     p.weight * density(&e, p.nu)

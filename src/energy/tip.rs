@@ -6,7 +6,9 @@ use crate::vec3::{Mat3, Vec3, ZERO3, add, diag, dot, mat_axpy, outer, scale, sub
 /// The load: strength C_P ≥ 0 and the two centres A₀, B₀.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TipLoad {
+    /// Strength C_P ≥ 0.
     pub strength: f64,
+    /// The centres A₀ and B₀ (sharp-fold vertex positions).
     pub centres: [Vec3; 2],
 }
 
