@@ -2,9 +2,13 @@
 //! reduced coordinates: stretching and bending per triangle (one element, one kernel call), the
 //! tip potential per node, and an optional shell reference state.
 
+/// Sparse Hessian pattern and conflict-free parallel scatter.
 pub mod assembly;
+/// Bending element (6-point quadratic fit).
 pub mod bend;
+/// Stretching element (linear triangle).
 pub mod stretch;
+/// Tip-forcing potential.
 pub mod tip;
 
 use crate::error::InputError;
@@ -18,6 +22,7 @@ pub use tip::TipLoad;
 /// Material constants in units of X and κ (MODEL.md §1): Yh = 1/λ², κ = 1.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Material {
+    /// Thickness aspect ratio λ = sqrt(κ/(Yh))/X.
     pub lambda: f64,
     /// Poisson ratio of the stretching energy.
     pub nu: f64,
@@ -26,6 +31,7 @@ pub struct Material {
 }
 
 impl Material {
+    /// Validated constants: λ > 0, −0.99 ≤ ν ≤ 0.499, −0.99 ≤ ν_b ≤ 0.99.
     pub fn new(lambda: f64, nu: f64, nu_b: f64) -> Result<Material, InputError> {
         crate::error::positive("lambda", lambda)?;
         crate::error::in_range("nu", nu, -0.99, 0.499)?;
@@ -46,11 +52,14 @@ impl Material {
 /// curvature C⁰ of a reference configuration; the energy of that configuration is zero.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reference {
+    /// Reference metric ḡ of each triangle.
     pub metric: Vec<[[f64; 2]; 2]>,
+    /// Reference curvature (C₁₁, C₁₂, C₂₂) of each triangle.
     pub curvature: Vec<Vec3>,
 }
 
 impl Reference {
+    /// The reference state of the configuration with positions `x` (its energy becomes zero).
     pub fn from_configuration(sheet: &Sheet, x: &[Vec3]) -> Reference {
         let mut metric = Vec::with_capacity(sheet.mesh.triangles.len());
         let mut curvature = Vec::with_capacity(sheet.mesh.triangles.len());
@@ -69,9 +78,13 @@ impl Reference {
 /// Energy terms, in units of κ.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Energies {
+    /// Bending energy.
     pub bending: f64,
+    /// Stretching energy.
     pub stretching: f64,
+    /// Tip-forcing potential energy.
     pub potential: f64,
+    /// Sum of the three.
     pub total: f64,
 }
 
@@ -88,7 +101,9 @@ pub enum HessianKind {
 /// Per-triangle fields for output (MODEL.md §7).
 #[derive(Clone, Debug, Default)]
 pub struct TriangleFields {
+    /// Bending energy per material area.
     pub bending_density: Vec<f64>,
+    /// Stretching energy per material area.
     pub stretching_density: Vec<f64>,
     /// Green strain (ε₁₁, ε₁₂, ε₂₂) in material coordinates.
     pub strain: Vec<[f64; 3]>,
@@ -96,14 +111,24 @@ pub struct TriangleFields {
     pub curvature: Vec<[f64; 3]>,
 }
 
+/// Component-wise sum of (bending, stretching) pairs.
+fn add_pair(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0 + b.0, a.1 + b.1)
+}
+
 const IDENTITY_METRIC: [[f64; 2]; 2] = [[1.0, 0.0], [0.0, 1.0]];
 
 /// The energy of one sheet: geometry, material, load, reference; the Hessian pattern built once.
 pub struct Model {
+    /// Mesh, constraints and element data.
     pub sheet: Sheet,
+    /// Material constants.
     pub material: Material,
+    /// Tip load, if any.
     pub load: Option<TipLoad>,
+    /// Shell reference state, if any (None: flat sheet).
     pub reference: Option<Reference>,
+    /// Sparsity pattern of the Hessian and the element colouring.
     pub pattern: HessianPattern,
 }
 
@@ -116,11 +141,13 @@ struct ElementOut {
 }
 
 impl Model {
+    /// The unloaded flat-sheet model (build the Hessian pattern once).
     pub fn new(sheet: Sheet, material: Material) -> Model {
         let pattern = HessianPattern::new(&sheet);
         Model { sheet, material, load: None, reference: None, pattern }
     }
 
+    /// Number of reduced coordinates.
     pub fn n_dofs(&self) -> usize {
         self.sheet.n_dofs
     }
@@ -187,7 +214,7 @@ impl Model {
     fn tip_energy(&self, x: &[Vec3]) -> f64 {
         match &self.load {
             Some(load) if load.strength > 0.0 => {
-                (0..x.len()).into_par_iter().map(|i| tip::evaluate(load, self.sheet.lumped_area[i], x[i], false).0).sum()
+                crate::parallel::sum_f64(x.len(), |i| tip::evaluate(load, self.sheet.lumped_area[i], x[i], false).0)
             }
             _ => 0.0,
         }
@@ -196,10 +223,7 @@ impl Model {
     /// Energy terms at reduced coordinates q.
     pub fn energies(&self, q: &[f64]) -> Energies {
         let x = self.sheet.positions(q);
-        let (eb, es) = (0..self.sheet.mesh.triangles.len())
-            .into_par_iter()
-            .map(|t| self.element_energy(t, &x))
-            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let (eb, es) = crate::parallel::sum_chunks(self.sheet.mesh.triangles.len(), (0.0, 0.0), |t| self.element_energy(t, &x), add_pair);
         let ep = self.tip_energy(&x);
         Energies { bending: eb, stretching: es, potential: ep, total: eb + es + ep }
     }
@@ -233,38 +257,50 @@ impl Model {
             SyncSlice::new(h)
         });
         let grad_slice = SyncSlice::new(grad);
-        let mut total = Energies::default();
+        // Element energies land in a per-element buffer and are summed by `sum_chunks` in
+        // element order, as in `energies`: no scheduling-dependent reduction, and the same
+        // summation order whatever the colouring or thread count. Gradient and Hessian entries
+        // receive their contributions colour by colour (within a colour at most one element
+        // writes an entry), so their summation order is fixed too.
+        let n_tri = self.sheet.mesh.triangles.len();
+        let mut element_energies = vec![0.0; 2 * n_tri];
+        let energy_slice = SyncSlice::new(&mut element_energies);
         for color in &self.pattern.colors {
-            let part = color
-                .par_iter()
-                .map(|&t| {
-                    let t = t as usize;
-                    // SAFETY (both branches): elements of one colour share no node, so they
-                    // write disjoint gradient entries and disjoint Hessian columns.
-                    if want_h {
-                        let out = self.element(t, &x, kind);
-                        unsafe { self.pattern.scatter(&self.sheet, t, &out.grad, Some(&out.hess), &grad_slice, hess_slice.as_ref()) };
-                        (out.bending, out.stretching)
-                    } else {
-                        let (eb, es, g) = self.element_gradient(t, &x);
-                        unsafe { self.pattern.scatter(&self.sheet, t, &g, None, &grad_slice, None) };
-                        (eb, es)
-                    }
-                })
-                .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
-            total.bending += part.0;
-            total.stretching += part.1;
+            color.par_iter().for_each(|&t| {
+                let t = t as usize;
+                // SAFETY (both branches): elements of one colour share no node, so they
+                // write disjoint gradient entries and disjoint Hessian columns; element t alone
+                // writes energy slots 2t and 2t + 1.
+                let (eb, es) = if want_h {
+                    let out = self.element(t, &x, kind);
+                    unsafe { self.pattern.scatter(&self.sheet, t, &out.grad, Some(&out.hess), &grad_slice, hess_slice.as_ref()) };
+                    (out.bending, out.stretching)
+                } else {
+                    let (eb, es, g) = self.element_gradient(t, &x);
+                    unsafe { self.pattern.scatter(&self.sheet, t, &g, None, &grad_slice, None) };
+                    (eb, es)
+                };
+                unsafe {
+                    energy_slice.add(2 * t, eb);
+                    energy_slice.add(2 * t + 1, es);
+                }
+            });
         }
+        let (eb, es) = crate::parallel::sum_chunks(n_tri, (0.0, 0.0), |t| (element_energies[2 * t], element_energies[2 * t + 1]), add_pair);
+        let mut total = Energies { bending: eb, stretching: es, ..Default::default() };
         if let Some(load) = self.load.as_ref().filter(|l| l.strength > 0.0) {
-            total.potential = (0..x.len())
-                .into_par_iter()
-                .map(|i| {
-                    let (e, g, h) = tip::evaluate(load, self.sheet.lumped_area[i], x[i], kind == HessianKind::Projected);
-                    // SAFETY: each node writes only its own gradient entries and diagonal block.
-                    unsafe { self.pattern.scatter_node(&self.sheet, i, g, want_h.then_some(&h), &grad_slice, hess_slice.as_ref()) };
-                    e
-                })
-                .sum();
+            let mut node_energies = vec![0.0; x.len()];
+            let node_slice = SyncSlice::new(&mut node_energies);
+            (0..x.len()).into_par_iter().for_each(|i| {
+                let (e, g, h) = tip::evaluate(load, self.sheet.lumped_area[i], x[i], kind == HessianKind::Projected);
+                // SAFETY: each node writes only its own gradient entries, diagonal block and
+                // energy slot.
+                unsafe {
+                    self.pattern.scatter_node(&self.sheet, i, g, want_h.then_some(&h), &grad_slice, hess_slice.as_ref());
+                    node_slice.add(i, e);
+                }
+            });
+            total.potential = crate::parallel::sum_f64(x.len(), |i| node_energies[i]);
         }
         total.total = total.bending + total.stretching + total.potential;
         total
