@@ -65,7 +65,7 @@ impl Ridge {
     /// Starting guess for the resting ridge: the sharp fold with each flank displaced outward
     /// along its normal by 0.5 λ^{1/3}, ramped in over the ridge width λ^{1/3} from the
     /// ridge-line. At rest the flanks sit displaced outward along their two soft modes
-    /// (MODEL.md §5, ~0.05 at λ = 1e-3); from the plain sharp fold the minimiser can fall into a
+    /// (docs/model.md §5, ~0.05 at λ = 1e-3); from the plain sharp fold the minimiser can fall into a
     /// metastable state with the flanks displaced inward (E ≈ 6% higher at λ = 1e-3).
     pub fn rest_guess(&self) -> Vec<f64> {
         let width = self.config.lambda.cbrt();

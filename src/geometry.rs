@@ -1,4 +1,4 @@
-//! One ridge between four mirror planes (MODEL.md §2).
+//! One ridge between four mirror planes (docs/model.md §2).
 //!
 //! Material coordinates (u, v): the ridge-line runs from A = (−½, 0) to B = (½, 0); the far
 //! corners are C± = (0, ±c) with c = ½ (short flanks) or c = 1 (long flanks). The sharp-fold
@@ -77,7 +77,7 @@ impl Plane {
     }
 }
 
-/// Dihedral angles accepted, in degrees (MODEL.md §2; issue 2).
+/// Dihedral angles accepted, in degrees (docs/model.md §2; issue 2).
 pub const DIHEDRAL_RANGE_DEG: (f64, f64) = (60.0, 170.0);
 
 /// The ridge geometry: dihedral angle and flank length.
@@ -150,7 +150,7 @@ impl RidgeGeometry {
     }
 
     /// The mirror plane of a sheet edge: contains the edge in the sharp fold and is
-    /// perpendicular to the flank it bounds (normal m = normalize(e × n), MODEL.md §2).
+    /// perpendicular to the flank it bounds (normal m = normalize(e × n), docs/model.md §2).
     pub fn mirror_plane(&self, edge: SheetEdge) -> Plane {
         let a = self.sharp_fold(Self::vertex_material(edge.vertex_side));
         let c = self.sharp_fold(self.corner_material(edge.flank_side));

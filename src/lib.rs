@@ -46,7 +46,7 @@ pub mod vec3;
 /// The version of ridgesim, recorded in every result file.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
-/// The default mesh resolution knob (MODEL.md §3; see the README for node counts).
+/// The default mesh resolution knob (docs/model.md §3; see the README for node counts).
 pub const DEFAULT_RESOLUTION: u32 = 4;
 
 /// The default resolution for a thickness: [`DEFAULT_RESOLUTION`] down to λ = 5e-6, then

@@ -1,4 +1,4 @@
-//! The graded triangular mesh of the material domain (MODEL.md §3).
+//! The graded triangular mesh of the material domain (docs/model.md §3).
 //!
 //! Each quadrant of the sheet is a tensor grid u = ±(½ − w_k), v = ±f·w_j with j ≤ k (clipped
 //! exactly to the sheet edge), the same 1-D grading w in both directions, f = 2·c (c = |v| of the
@@ -9,7 +9,7 @@
 //! The 1-D grading is geometric near w = 0 and uniform far from it: the spacing function is
 //! s(w) = min(s_min + β w, s_max). Linear growth is what a cone needs (its curvature falls off as
 //! 1/distance from the vertex) and what the ridge's cross-section needs at every λ; the number of
-//! points grows only logarithmically as λ → 0. s_min is the vertex floor of MODEL.md §3
+//! points grows only logarithmically as λ → 0. s_min is the vertex floor of docs/model.md §3
 //! (≈ 0.4 h, never below 0.3 h); β = 0.45/N and s_max = 0.06/N for resolution N, so neighbouring
 //! spacings differ by at most a factor 1 + β ≤ 1.45.
 
@@ -36,13 +36,13 @@ pub struct Grading {
     pub s_max: f64,
 }
 
-/// Physical thickness h = sqrt(12(1 − ν²)) λ X (MODEL.md §1).
+/// Physical thickness h = sqrt(12(1 − ν²)) λ X (docs/model.md §1).
 pub fn thickness(lambda: f64, nu: f64) -> f64 {
     (12.0 * (1.0 - nu * nu)).sqrt() * lambda
 }
 
 impl Grading {
-    /// MODEL.md §3: the vertex floor ≈ 0.4 h (never below 0.3 h); finer only where the ridge
+    /// docs/model.md §3: the vertex floor ≈ 0.4 h (never below 0.3 h); finer only where the ridge
     /// width λ^{1/3}/20 asks for it and the floor allows.
     pub fn new(lambda: f64, nu: f64, resolution: u32) -> Grading {
         let h = thickness(lambda, nu);
@@ -182,7 +182,7 @@ fn row_map_parameter(slope: f64) -> f64 {
 /// concave map v = w_k F(w_j/w_k) so that the first spacing off the ridge-line is
 /// `first_across(w_k)` instead of w₁: the vertex floor (≈ 0.4 h) is needed only at the
 /// vertices, and keeping it along the whole ridge-line makes cells of aspect ratio ~λ^{-1}
-/// at mid-ridge, which lock in bending (MODEL.md §3 asks the ridge width λ^{1/3} to be resolved,
+/// at mid-ridge, which lock in bending (docs/model.md §3 asks the ridge width λ^{1/3} to be resolved,
 /// not the vertex scale everywhere). `first_across = |_| w₁` gives the plain tensor grid.
 pub fn ridge_mesh_mapped(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) -> f64) -> RidgeMesh {
     let m = (w.len() - 1) as i64;
@@ -424,7 +424,7 @@ mod tests {
             assert!(q.nodes <= 2200, "λ = {lambda}: {} nodes at resolution 1", q.nodes);
             assert!(q.worst_neighbour_ratio <= 1.5, "λ = {lambda}: ratio {}", q.worst_neighbour_ratio);
             let h = thickness(lambda, 1.0 / 3.0);
-            // Vertex floor (MODEL.md §3) and the across-ridge requirement.
+            // Vertex floor (docs/model.md §3) and the across-ridge requirement.
             assert!(q.min_spacing >= 0.29 * h && q.min_spacing <= 0.41 * h, "λ = {lambda}: {} vs h {h}", q.min_spacing);
             let mid = rm.bisector[rm.bisector.len() / 2];
             let next = rm.bisector[rm.bisector.len() / 2 + 1];

@@ -1,4 +1,4 @@
-//! Observables of an equilibrium (MODEL.md §7): vertex distance and insets, flank
+//! Observables of an equilibrium (docs/model.md §7): vertex distance and insets, flank
 //! displacement, per-triangle fields.
 
 use crate::config::Ridge;
@@ -41,7 +41,7 @@ pub fn ridge_observables(ridge: &Ridge, x: &[Vec3]) -> RidgeObservables {
     RidgeObservables { vertex_distance: norm(sub(x[b], x[a])), insets, flank_displacement: flank }
 }
 
-/// Ridge-line and bisector profiles (MODEL.md §7), from the triangles on either side of each
+/// Ridge-line and bisector profiles (docs/model.md §7), from the triangles on either side of each
 /// mesh segment of the line.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct RidgeProfile {
@@ -53,7 +53,7 @@ pub struct RidgeProfile {
     pub curvature: Vec<f64>,
     /// Longitudinal curvature C_ss (C_uu): a new transverse ridge shows here after buckling.
     pub longitudinal_curvature: Vec<f64>,
-    /// |ε_ss| / (h C_⊥), to compare with the cylinder value 0.61 (MODEL.md §8).
+    /// |ε_ss| / (h C_⊥), to compare with the cylinder value 0.61 (docs/model.md §8).
     pub ratio: Vec<f64>,
     /// Bisector u = 0: positions v and transverse curvature C_vv.
     pub bisector_v: Vec<f64>,
@@ -142,7 +142,7 @@ impl RidgeProfile {
     }
 
 
-    /// Full width at half maximum of |C_⊥| on the bisector (the ridge width, MODEL.md §7):
+    /// Full width at half maximum of |C_⊥| on the bisector (the ridge width, docs/model.md §7):
     /// from the peak outward on each side, the first point below half the peak, its position
     /// interpolated linearly between the samples around it; a side that never drops below half
     /// counts up to its last sample. NaN for an empty bisector.
@@ -168,7 +168,7 @@ impl RidgeProfile {
     }
 
     /// Is segment i one of the two that touch the ridge midpoint? The midpoint node has only
-    /// four triangles and shows a curvature dimple (MODEL.md §3): not an observable.
+    /// four triangles and shows a curvature dimple (docs/model.md §3): not an observable.
     fn at_midpoint(&self, i: usize) -> bool {
         let mid = self.s.len() / 2;
         i + 1 == mid || i == mid
@@ -242,7 +242,7 @@ fn fit_plane(points: &[Vec3]) -> (Vec3, Vec3) {
     }
 }
 
-/// Sag (MODEL.md §7): distance of the ridge midpoint from the crease of the displaced flanks,
+/// Sag (docs/model.md §7): distance of the ridge midpoint from the crease of the displaced flanks,
 /// the line where planes fitted to the far flanks (|v| > 0.6 c) intersect.
 pub fn sag(ridge: &Ridge, x: &[Vec3]) -> f64 {
     let c = ridge.config.flanks.corner_v();

@@ -1,6 +1,6 @@
 //! The simulated sheet: mesh, linear constraints in reduced coordinates, bending stencils.
 //!
-//! Constraints (MODEL.md §2) are linear: x = x₀ + P q. P is block diagonal with one orthonormal
+//! Constraints (docs/model.md §2) are linear: x = x₀ + P q. P is block diagonal with one orthonormal
 //! 3×k block per node (k = 3 free, 2 on a mirror plane, 1 on the line where two planes meet), so
 //! the mirror-plane constraints hold exactly for any q.
 
@@ -8,7 +8,7 @@ use crate::geometry::{Plane, RidgeGeometry};
 use crate::mesh::{Mesh, MeshError, RidgeMesh, signed_area};
 use crate::vec3::{IDENTITY, Mat3, Vec3, cross, dot, norm, normalize, scale, sub};
 
-/// What stands opposite a triangle's vertex, across the edge it faces (MODEL.md §4).
+/// What stands opposite a triangle's vertex, across the edge it faces (docs/model.md §4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Opposite {
     /// An ordinary neighbour node.
@@ -119,7 +119,7 @@ pub enum SheetError {
     },
 }
 
-/// Largest accepted condition number of the normalised fit (MODEL.md §3 sees ≲ 30).
+/// Largest accepted condition number of the normalised fit (docs/model.md §3 sees ≲ 30).
 pub const MAX_FIT_CONDITION: f64 = 1e5;
 
 /// Reflect a material point across the line through a and b.
@@ -169,7 +169,7 @@ fn norm1<const N: usize>(a: &[[f64; N]; N]) -> f64 {
     (0..N).map(|j| (0..N).map(|i| a[i][j].abs()).sum::<f64>()).fold(0.0, f64::max)
 }
 
-/// The 6-point quadratic fit of MODEL.md §4, solved in coordinates normalised to the triangle
+/// The 6-point quadratic fit of docs/model.md §4, solved in coordinates normalised to the triangle
 /// (ξ = D⁻¹(X − X₀) maps it to the reference triangle). Own heights are zero, so only the three
 /// opposite heights enter: returns K with (C₁₁, C₁₂, C₂₂) = K·z_opp, and the condition number.
 pub fn bending_fit(own: [[f64; 2]; 3], opp: [[f64; 2]; 3]) -> Option<(Mat3, f64)> {
@@ -355,7 +355,7 @@ impl Sheet {
         Ok(sheet)
     }
 
-    /// The ridge of MODEL.md §2 in its sharp-fold start.
+    /// The ridge of docs/model.md §2 in its sharp-fold start.
     pub fn ridge(rm: &RidgeMesh, geometry: &RidgeGeometry) -> Result<Sheet, SheetError> {
         let planes: Vec<Plane> = crate::geometry::SheetEdge::ALL.iter().map(|&e| geometry.mirror_plane(e)).collect();
         let start = rm.mesh.material.iter().map(|&p| geometry.sharp_fold(p)).collect();

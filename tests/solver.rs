@@ -64,7 +64,7 @@ fn a_non_finite_start_is_caught() {
     assert!(matches!(newton::minimize(&model, &q0, &SolveSettings::default(), &Default::default()), Err(MinimizeError::NonFinite { .. })));
 }
 
-/// The resting ridge is multistable (MODEL.md §5): the rest state has the flanks displaced
+/// The resting ridge is multistable (docs/model.md §5): the rest state has the flanks displaced
 /// outward along their soft modes; from the plain sharp fold Newton falls into a certified but
 /// higher branch with the flanks displaced inward. The default start finds the lower one.
 #[test]
@@ -77,12 +77,12 @@ fn the_default_start_finds_the_outward_rest_state_below_the_inward_branch() {
     assert!(outward.energies.total < 0.97 * sharp.energies.total, "{} vs {}", outward.energies.total, sharp.energies.total);
     let obs_out = ridgesim::observe::ridge_observables(&ridge, &ridge.model.sheet.positions(&outward.q));
     let obs_in = ridgesim::observe::ridge_observables(&ridge, &ridge.model.sheet.positions(&sharp.q));
-    // MODEL.md §5: outward by ~0.05 at λ = 1e-3.
+    // docs/model.md §5: outward by ~0.05 at λ = 1e-3.
     for d in obs_out.flank_displacement {
         assert!(d > 0.03 && d < 0.07, "outward branch flank displacement {d}");
     }
     assert!(obs_in.flank_displacement.iter().all(|&d| d < 0.0));
-    // MODEL.md §7 orientation values at the midpoint: ε_ss λ^{-2/3} ≈ −0.2 … −0.3, C_⊥ λ^{1/3} ≈ 0.5.
+    // docs/model.md §7 orientation values at the midpoint: ε_ss λ^{-2/3} ≈ −0.2 … −0.3, C_⊥ λ^{1/3} ≈ 0.5.
     let x = ridge.model.sheet.positions(&outward.q);
     let (e_mid, c_mid) = ridgesim::observe::ridge_profile(&ridge, &outward.q, &x).near_midpoint();
     let (e_s, c_s) = (e_mid * 1e-3f64.powf(-2.0 / 3.0), c_mid * 1e-3f64.cbrt());

@@ -42,7 +42,7 @@ pub enum Command {
     /// shapes as .vtu fields, localisation and position along the ridge.
     Modes(modes_cmd::ModesArgs),
     /// Experiment: bisector curvature profiles of several λ at equal Δ·λ^(-2/3), rescaled, and
-    /// the spread of their collapse (MODEL.md §7).
+    /// the spread of their collapse (docs/model.md §7).
     Collapse(collapse_cmd::CollapseArgs),
     /// Benchmarks: assembly (1 and 2 threads side by side), or with --solvers Newton vs CG / L-BFGS,
     /// or with --modes shift-invert normal modes vs LOBPCG.
@@ -151,12 +151,7 @@ impl ThreadArgs {
 
     /// Run `f` with this many threads (rayon's pool, which the solvers' settings follow).
     pub fn run<R: Send>(&self, f: impl FnOnce() -> R + Send) -> Result<R, CliError> {
-        let n = self.threads.map_or(0, usize::from);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| crate::Error::Failed(format!("could not start {n} threads: {e}")))?;
-        Ok(pool.install(f))
+        crate::parallel::with_threads(self.count(), f).map_err(|e| crate::Error::Failed(e.to_string()))
     }
 }
 

@@ -1,4 +1,4 @@
-//! Bending energy by the 6-point quadratic fit (MODEL.md §4).
+//! Bending energy by the 6-point quadratic fit (docs/model.md §4).
 //!
 //! Heights z_p = (r_p − r₀)·n̂ of the three opposite points above the current triangle give the
 //! curvature C = K z (K from the material fit, `sheet::bending_fit`); the energy is

@@ -1,4 +1,4 @@
-//! The total energy of a sheet (MODEL.md §4) with its exact gradient and sparse Hessian in
+//! The total energy of a sheet (docs/model.md §4) with its exact gradient and sparse Hessian in
 //! reduced coordinates: stretching and bending per triangle (one element, one kernel call), the
 //! tip potential per node, and an optional shell reference state.
 
@@ -19,7 +19,7 @@ use rayon::prelude::*;
 
 pub use tip::TipLoad;
 
-/// Material constants in units of X and κ (MODEL.md §1): Yh = 1/λ², κ = 1.
+/// Material constants in units of X and κ (docs/model.md §1): Yh = 1/λ², κ = 1.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Material {
     /// Thickness aspect ratio λ = sqrt(κ/(Yh))/X.
@@ -48,7 +48,7 @@ impl Material {
     }
 }
 
-/// Shell reference state (MODEL.md §4, paper §4.4.3): per triangle the metric ḡ = F₀ᵀF₀ and
+/// Shell reference state (docs/model.md §4, paper §4.4.3): per triangle the metric ḡ = F₀ᵀF₀ and
 /// curvature C⁰ of a reference configuration; the energy of that configuration is zero.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reference {
@@ -98,7 +98,7 @@ pub enum HessianKind {
     Projected,
 }
 
-/// Per-triangle fields for output (MODEL.md §7).
+/// Per-triangle fields for output (docs/model.md §7).
 #[derive(Clone, Debug, Default)]
 pub struct TriangleFields {
     /// Bending energy per material area.
@@ -306,7 +306,7 @@ impl Model {
         total
     }
 
-    /// Per-triangle energy densities, strain and curvature (MODEL.md §7).
+    /// Per-triangle energy densities, strain and curvature (docs/model.md §7).
     pub fn triangle_fields(&self, q: &[f64]) -> TriangleFields {
         let x = self.sheet.positions(q);
         let mut out = TriangleFields::default();

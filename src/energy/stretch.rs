@@ -1,4 +1,4 @@
-//! Stretching energy of one linear triangle (MODEL.md §4):
+//! Stretching energy of one linear triangle (docs/model.md §4):
 //! e_S = A · Yh/(2(1−ν²)) · [(1−ν) tr(ε²) + ν (tr ε)²], ε = ½(FᵀF − ḡ), F = Σ_a r_a β_aᵀ.
 //! ḡ = I for a flat sheet, the reference metric for a shell.
 

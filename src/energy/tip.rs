@@ -1,4 +1,4 @@
-//! Tip-forcing potential (MODEL.md §4): V = C_P Σ_n a_n (|r_n − A₀|⁻⁸ + |r_n − B₀|⁻⁸),
+//! Tip-forcing potential (docs/model.md §4): V = C_P Σ_n a_n (|r_n − A₀|⁻⁸ + |r_n − B₀|⁻⁸),
 //! a_n the node's lumped material area, A₀ and B₀ the sharp-fold vertex positions.
 
 use crate::vec3::{Mat3, Vec3, ZERO3, add, diag, dot, mat_axpy, outer, scale, sub};

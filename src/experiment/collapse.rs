@@ -1,5 +1,5 @@
 //! Experiments across thicknesses. The collapse of the bisector curvature profile at equal
-//! rescaled load (MODEL.md §7, paper §4.3): at the same Δ·λ^{−2/3} the profiles C_⊥·λ^{1/3}
+//! rescaled load (docs/model.md §7, paper §4.3): at the same Δ·λ^{−2/3} the profiles C_⊥·λ^{1/3}
 //! against v·λ^{−1/3} of different λ fall on one curve.
 
 use crate::config::RidgeConfig;
@@ -29,7 +29,7 @@ pub struct CollapseSpread {
     /// Largest (max − min)/mean of C_⊥·λ^{1/3} over the λ, on the grid v·λ^{−1/3} ∈ [v_min, v_max].
     pub max_relative_spread: f64,
     /// The same at the ridge-line (v = 0, the first point off it), where the mesh's midpoint
-    /// dimple (MODEL.md §3) depresses C_⊥: reported, not part of the range by default.
+    /// dimple (docs/model.md §3) depresses C_⊥: reported, not part of the range by default.
     pub spread_at_ridge: f64,
     /// (max − min)/mean of the profiles' peak values, and the peak positions v·λ^{−1/3}.
     pub peak_spread: f64,

@@ -1,5 +1,5 @@
 //! Nonlinear conjugate gradients, the paper's method, as a baseline for the Newton solver
-//! (MODEL.md §5): Polak–Ribière+ directions, β = max(0, gᵀ(g − g₋)/|g₋|²), restarted along −g
+//! (docs/model.md §5): Polak–Ribière+ directions, β = max(0, gᵀ(g − g₋)/|g₋|²), restarted along −g
 //! when the direction is not a descent direction and optionally every `restart_every`
 //! iterations; strong Wolfe line search with c₂ = 0.1 whose first trial is the previous step
 //! scaled by the ratio of the slopes, α₀ = α₋ · (g₋ᵀd₋)/(gᵀd).

@@ -1,4 +1,4 @@
-//! L-BFGS as a baseline for the Newton solver (MODEL.md §5): the two-loop recursion over the
+//! L-BFGS as a baseline for the Newton solver (docs/model.md §5): the two-loop recursion over the
 //! last `memory` pairs (s, y), initial inverse Hessian γI with γ = sᵀy/yᵀy of the newest pair,
 //! strong Wolfe line search with c₂ = 0.9 starting from the unit step. A pair with too little
 //! curvature (sᵀy ≤ ε yᵀy) is not stored; a direction that is not a descent direction, or a

@@ -1,4 +1,4 @@
-//! Equilibria (MODEL.md §5): minimisers with a common settings / outcome / error trio.
+//! Equilibria (docs/model.md §5): minimisers with a common settings / outcome / error trio.
 //! Newton (the default, certified by LDLᵀ inertia) and the baselines nonlinear CG and L-BFGS.
 
 pub mod cg;

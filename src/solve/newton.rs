@@ -1,4 +1,4 @@
-//! Certified Newton minimiser on the reduced coordinates (MODEL.md §5).
+//! Certified Newton minimiser on the reduced coordinates (docs/model.md §5).
 //!
 //! Phase 1, projected Newton: every element Hessian made positive semi-definite
 //! ([`HessianKind::Projected`]), Armijo backtracking; robust from the sharp fold. Phase 2, once

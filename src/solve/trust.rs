@@ -1,4 +1,4 @@
-//! Trust-region Newton for thin sheets (MODEL.md §5): Steihaug–Toint truncated CG on the exact
+//! Trust-region Newton for thin sheets (docs/model.md §5): Steihaug–Toint truncated CG on the exact
 //! Hessian H, preconditioned by an LDLᵀ of the projected (element-wise positive semi-definite)
 //! Hessian P, with the trust region measured in the P-norm.
 //!
