@@ -87,7 +87,7 @@ fn each_failure_class_has_its_exit_code() {
     std::fs::write(&file, b"not a directory").unwrap();
     let inside = file.join("out");
     for cmd in ["relax", "buckle", "collapse", "mesh"] {
-        let r = ridgesim(&[cmd, "--resolution", "1", "--quiet", "--out", inside.to_str().unwrap()]);
+        let r = ridgesim(&[cmd, "--resolution", "1", "--out", inside.to_str().unwrap()]);
         assert_eq!(r.status.code(), Some(3), "{cmd}: {}", String::from_utf8_lossy(&r.stderr));
         assert!(String::from_utf8_lossy(&r.stderr).contains(file.to_str().unwrap()), "the error names the path");
     }

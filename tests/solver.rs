@@ -14,7 +14,7 @@ fn newton_finds_a_certified_minimum_from_the_sharp_fold() {
         let q0 = vec![0.0; model.n_dofs()];
         let m = newton::minimize(&model, &q0, &SolveSettings { tolerance: 1e-8, ..Default::default() }, &Default::default()).unwrap();
         assert!(m.stable && m.reason == StopReason::Converged);
-        assert!(m.gradient_norm < 1e-8 || m.iterations > 0);
+        assert!(m.gradient_norm < 1e-8 && m.iterations > 0, "a converged gradient, reached by iterating from the sharp fold");
         let start = model.energies(&q0);
         assert!(m.energies.total < start.total);
         // Independent check of the certificate: the exact Hessian at the result factors with

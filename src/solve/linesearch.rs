@@ -34,7 +34,7 @@ pub struct WolfeSettings {
 impl WolfeSettings {
     /// The constants for nonlinear CG (c₂ = 0.1: CG needs a fairly exact line minimum).
     pub fn cg() -> Self {
-        WolfeSettings { c1: 1e-4, c2: 0.1, max_evaluations: 40, roundoff: 1e-12 }
+        WolfeSettings { c1: 1e-4, c2: 0.1, max_evaluations: 40, roundoff: 10.0 * super::ENERGY_ROUNDOFF }
     }
     /// The constants for L-BFGS (c₂ = 0.9: the unit step is usually accepted at once).
     pub fn lbfgs() -> Self {

@@ -185,6 +185,14 @@ impl MinimizeError {
     }
 }
 
+/// Relative resolution of the energy: changes below `ENERGY_ROUNDOFF · |E|` are round-off.
+/// Thin sheets are λ⁻² stiffer in-plane than in bending, so E is a sum of large stretching and
+/// bending parts and its differences drown in round-off well above machine ε. The solvers'
+/// round-off tests are this constant or a stated multiple of it: energy changes at 1×, a Newton
+/// decrement (computed more accurately than a difference) and a saddle escape at 0.1×, the
+/// line searches' sufficient-decrease slack at 10×.
+pub const ENERGY_ROUNDOFF: f64 = 1e-13;
+
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }

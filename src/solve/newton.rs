@@ -136,7 +136,7 @@ pub(crate) fn certify_or_escape(
         for sign in [1.0, -1.0] {
             let cand: Vec<f64> = q.iter().zip(&v).map(|(a, b)| a + sign * step * b).collect();
             let ec = model.energies(&cand).total;
-            if ec < energy - 1e-14 * energy.abs() && best.as_ref().is_none_or(|b| ec < b.0) {
+            if ec < energy - 0.1 * super::ENERGY_ROUNDOFF * energy.abs() && best.as_ref().is_none_or(|b| ec < b.0) {
                 best = Some((ec, cand));
             }
         }
@@ -263,7 +263,7 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
         let mut d: Vec<f64> = g.iter().map(|x| -x).collect();
         ldlt.solve_in_place(&mut d, par);
         let slope = dot(&g, &d);
-        if step_exact && used_shift == 0.0 && -0.5 * slope < 1e-14 * e.total.abs() {
+        if step_exact && used_shift == 0.0 && -0.5 * slope < 0.1 * super::ENERGY_ROUNDOFF * e.total.abs() {
             at_roundoff = true;
             continue;
         }
@@ -284,7 +284,7 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
                 continue;
             }
             let armijo = et.total <= e.total + newton.armijo * alpha * slope;
-            let roundoff = (et.total - e.total).abs() <= 1e-13 * e.total.abs() && norm(&g_trial) < gn;
+            let roundoff = (et.total - e.total).abs() <= super::ENERGY_ROUNDOFF * e.total.abs() && norm(&g_trial) < gn;
             if armijo || roundoff {
                 accepted = Some(et);
                 break;

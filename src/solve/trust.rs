@@ -32,7 +32,7 @@ pub struct TrustSettings {
 
 impl Default for TrustSettings {
     fn default() -> Self {
-        TrustSettings { max_cg: 200, forcing: 0.1, accept: 1e-4, roundoff: 1e-12 }
+        TrustSettings { max_cg: 200, forcing: 0.1, accept: 1e-4, roundoff: 10.0 * super::ENERGY_ROUNDOFF }
     }
 }
 
@@ -191,7 +191,7 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, tr: &TrustS
             let ratio = if et.total.is_finite() && predicted > 0.0 { actual / predicted } else { f64::NEG_INFINITY };
             // Near convergence energy differences drown in round-off: a step that leaves E
             // unchanged to round-off and lowers the gradient norm is taken too.
-            let roundoff_ok = et.total.is_finite() && actual.abs() <= 1e-13 * e.total.abs() && norm(&g_trial) < gn;
+            let roundoff_ok = et.total.is_finite() && actual.abs() <= super::ENERGY_ROUNDOFF * e.total.abs() && norm(&g_trial) < gn;
             if ratio < 0.25 {
                 radius = 0.25 * step.norm_p;
             } else if ratio > 0.75 && step.end == CgEnd::Boundary {
