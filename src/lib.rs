@@ -13,6 +13,7 @@ pub mod load;
 pub mod mesh;
 pub mod modes;
 pub mod observe;
+mod rng;
 pub mod sheet;
 pub mod solve;
 pub mod vec3;

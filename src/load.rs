@@ -1,9 +1,12 @@
 //! Loading and buckling (MODEL.md §4 tip potential, §6): the load C_P raised on an adaptive
 //! geometric schedule, each equilibrium continued from the last and certified; the threshold
-//! refined by bisection on C_P.
+//! refined by bisection on C_P. [`LoadRun`] also gives single equilibria on that path: at a
+//! target load ([`LoadRun::at_load`]) and at a target vertex displacement Δ
+//! ([`LoadRun::to_delta`], [`LoadRun::at_delta`]).
 
 use crate::config::Ridge;
 use crate::energy::{Energies, TipLoad};
+use crate::error::{ErrorClass, InputError};
 use crate::observe::{RidgeProfile, ridge_profile};
 use crate::solve::ldlt::SparseLdlt;
 use crate::solve::{MinimizeError, Minimized, SolveSettings, newton};
@@ -24,8 +27,10 @@ pub struct LoadSettings {
     /// Relative precision of the threshold load C_P (Δ grows more slowly than C_P near the
     /// threshold, so Δ is known at least as precisely).
     pub threshold_tolerance: f64,
-    /// Amplitude (units of X) of the seeded random normal imperfection; 0 = none.
+    /// Amplitude (units of X) of the seeded random normal imperfection ([`imperfection`]) that
+    /// [`LoadRun`] adds to the start of the resting relaxation; 0 = none.
     pub imperfection: f64,
+    /// Seed of the imperfection.
     pub seed: u64,
     /// Lowest Hessian eigenvalues (plain metric, κ/X²) recorded at every equilibrium; 0 = none.
     pub modes: usize,
@@ -40,7 +45,7 @@ impl Default for LoadSettings {
     fn default() -> Self {
         LoadSettings {
             first_potential_fraction: 1e-3,
-            growth: 2.0,
+            growth: 1.5,
             min_growth: 1.0005,
             max_steps: 200,
             max_load: 1e30,
@@ -53,23 +58,49 @@ impl Default for LoadSettings {
     }
 }
 
+impl LoadSettings {
+    /// Check the settings, naming the offending option as the CLI spells it.
+    pub fn validate(&self) -> Result<(), InputError> {
+        if !(self.growth.is_finite() && self.growth > 1.0 && self.growth <= 100.0) {
+            return Err(InputError::new("growth", format!("got {}, allowed 1 < growth ≤ 100", self.growth)));
+        }
+        if !(self.min_growth.is_finite() && self.min_growth > 1.0 && self.min_growth <= self.growth) {
+            return Err(InputError::new("min-growth", format!("got {}, allowed 1 < min-growth ≤ growth", self.min_growth)));
+        }
+        crate::error::positive("first-potential-fraction", self.first_potential_fraction)?;
+        crate::error::positive("max-load", self.max_load)?;
+        crate::error::positive("threshold-tolerance", self.threshold_tolerance)?;
+        crate::error::in_range("imperfection", self.imperfection, 0.0, 0.1)?;
+        Ok(())
+    }
+}
+
 /// One equilibrium on the load path.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct LoadStep {
+    /// Tip load C_P.
     pub load: f64,
+    /// Inward vertex displacement Δ (units of X) relative to the resting state.
     pub delta: f64,
+    /// Energy terms.
     pub energies: Energies,
+    /// Lowest Hessian eigenvalue (plain metric), when computed.
     pub lowest_eigenvalue: Option<f64>,
+    /// Certified minimum (LDLᵀ inertia).
     pub stable: bool,
     /// Mean ridge-line strain over the middle half of the ridge.
     pub ridge_strain: f64,
+    /// Past buckling: the ridge-line strain collapsed (MODEL.md §6) at this step or on the way.
     pub buckled: bool,
+    /// Newton iterations of this equilibrium's solve.
     pub iterations: usize,
     /// The `LoadSettings::modes` lowest eigenvalues of the Hessian, ascending (empty when 0).
     pub eigenvalues: Vec<f64>,
-    /// Wall time of the equilibrium solve and of the eigenvalue computation, seconds.
+    /// Wall time of the equilibrium solve, seconds.
     pub solve_seconds: f64,
+    /// Wall time of the eigenvalue computation, seconds.
     pub eigen_seconds: f64,
+    /// The state (reduced coordinates).
     #[serde(skip)]
     pub q: Vec<f64>,
 }
@@ -77,7 +108,9 @@ pub struct LoadStep {
 /// The result of a load path.
 #[derive(Clone, Debug)]
 pub struct LoadPath {
+    /// The resting equilibrium (C_P = 0, Δ = 0).
     pub rest: LoadStep,
+    /// The loaded equilibria, by ascending load.
     pub steps: Vec<LoadStep>,
     /// Index in `steps` of the last stable pre-buckled state (the threshold), if buckling was found.
     pub threshold: Option<usize>,
@@ -85,35 +118,77 @@ pub struct LoadPath {
     pub buckled: Option<usize>,
 }
 
-#[derive(Debug)]
+/// Why a load path or an equilibrium on it failed.
+#[derive(Debug, thiserror::Error)]
 pub enum LoadError {
+    /// The equilibrium solve at this load failed.
+    #[error("at load C_P = {load:e}: {error}")]
     Minimize {
+        /// The load C_P.
         load: f64,
+        /// The solver's error.
+        #[source]
         error: MinimizeError,
     },
+    /// The eigenvalues recorded at this load failed.
+    #[error("at load C_P = {load:e}: {error}")]
     Modes {
+        /// The load C_P.
         load: f64,
+        /// The eigensolver's error.
+        #[source]
         error: crate::modes::ModeError,
     },
-    /// A displacement-control target outside (0, Δ_c] or not reached.
+    /// A displacement-control target outside (0, Δ_max], Δ_max the largest Δ the path reached
+    /// before it ended (step or load limit) without buckling.
+    #[error("target Δ = {target:e} not reached on the pre-buckled branch (allowed 0 < Δ ≤ {range:e})")]
     Target {
+        /// The target Δ.
         target: f64,
+        /// The largest Δ reached on the pre-buckled branch.
         range: f64,
+    },
+    /// A displacement-control target past the buckling threshold.
+    #[error("got {target}, but the ridge buckles first, at Δ_c ≈ {delta_c:.5e} (C_P ≈ {load_c:.4e}); ask for a smaller Δ")]
+    PastThreshold {
+        /// The target Δ.
+        target: f64,
+        /// Δ of the last stable pre-buckled state (the threshold).
+        delta_c: f64,
+        /// Its load C_P.
+        load_c: f64,
+    },
+    /// Displacement control did not converge to its target within its iterations.
+    #[error("target Δ = {target:e} not met to the tolerance (closest Δ = {delta:e})")]
+    NotReached {
+        /// The target Δ.
+        target: f64,
+        /// The Δ of the last iterate.
+        delta: f64,
+    },
+    /// A target load not reached within `LoadSettings::max_steps` load steps.
+    #[error("target load C_P = {target:e} not reached within {steps} load steps (last C_P = {load:e})")]
+    Steps {
+        /// The target load.
+        target: f64,
+        /// Steps taken.
+        steps: usize,
+        /// The last load reached.
+        load: f64,
     },
 }
 
-impl std::fmt::Display for LoadError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl LoadError {
+    /// A target outside the pre-buckled branch (`Target`, `PastThreshold`) is bad input; the
+    /// rest are failed computations.
+    pub fn class(&self) -> ErrorClass {
         match self {
-            LoadError::Minimize { load, error } => write!(f, "at load C_P = {load:e}: {error}"),
-            LoadError::Modes { load, error } => write!(f, "at load C_P = {load:e}: {error}"),
-            LoadError::Target { target, range } => {
-                write!(f, "target Δ = {target:e} not reached on the pre-buckled branch (allowed 0 < Δ ≤ {range:e})")
-            }
+            LoadError::Target { .. } | LoadError::PastThreshold { .. } => ErrorClass::Input,
+            LoadError::Modes { error, .. } => error.class(),
+            _ => ErrorClass::Computation,
         }
     }
 }
-impl std::error::Error for LoadError {}
 
 /// The sharp-fold vertex positions A₀, B₀: the centres of the tip potential.
 pub fn tip_centres(ridge: &Ridge) -> [crate::vec3::Vec3; 2] {
@@ -144,44 +219,50 @@ fn collapsed(previous: &LoadStep, strain: f64) -> bool {
     strain.abs() < 0.5 * previous.ridge_strain.abs()
 }
 
-/// Seeded small random normal displacement (so symmetric states cannot hide on a saddle).
+/// Seeded small random normal displacement (so symmetric states cannot hide on a saddle):
+/// each node moves by `amplitude` × U(−1, 1) along the normal of its flank, in reduced
+/// coordinates (add it to a state).
 pub fn imperfection(ridge: &Ridge, amplitude: f64, seed: u64) -> Vec<f64> {
-    let mut state = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
-    let mut uniform = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
+    let mut rng = crate::rng::SplitMix64::new(seed);
     let sheet = &ridge.model.sheet;
     let x: Vec<crate::vec3::Vec3> = (0..sheet.n_nodes())
         .map(|i| {
             let v = sheet.mesh.material[i][1];
             let n = ridge.geometry.flank_normal(if v >= 0.0 { 1 } else { -1 });
-            crate::vec3::add(sheet.x0[i], crate::vec3::scale(amplitude * uniform(), n))
+            crate::vec3::add(sheet.x0[i], crate::vec3::scale(amplitude * rng.symmetric(), n))
         })
         .collect();
     sheet.reduce(&x)
 }
 
-/// Lowest eigenvalue of the exact Hessian at q (inverse iteration on the LDLᵀ factorisation).
-pub fn lowest_eigenvalue(ridge: &Ridge, q: &[f64], settings: &SolveSettings) -> Option<f64> {
-    crate::solve::newton::lowest_eigenvalue(&ridge.model, q, settings.par())
-}
-
+/// A load path on a ridge: its settings, progress callback and the equilibria it computes
+/// ([`LoadRun::run`], [`LoadRun::at_load`], [`LoadRun::to_delta`], [`LoadRun::at_delta`]).
+/// Every entry relaxes at rest from the start it is given plus the seeded
+/// `LoadSettings::imperfection`, then continues each equilibrium from the last.
 pub struct LoadRun<'a> {
+    /// The ridge; its model's tip load is set to each load in turn.
     pub ridge: &'a mut Ridge,
+    /// Settings of each equilibrium solve.
     pub solve: SolveSettings,
+    /// Load-path settings.
     pub load: LoadSettings,
     /// Called after each accepted step (progress bar).
     pub on_step: &'a mut dyn FnMut(&LoadStep),
     /// Symbolic analysis reused by the per-step lowest eigenvalue (None until first needed).
     eigen_ldlt: Option<SparseLdlt>,
+    /// Newton solves so far.
+    solves: usize,
 }
 
 impl<'a> LoadRun<'a> {
+    /// A load run on `ridge`; `on_step` is called after each accepted equilibrium.
     pub fn new(ridge: &'a mut Ridge, solve: SolveSettings, load: LoadSettings, on_step: &'a mut dyn FnMut(&LoadStep)) -> LoadRun<'a> {
-        LoadRun { ridge, solve, load, on_step, eigen_ldlt: None }
+        LoadRun { ridge, solve, load, on_step, eigen_ldlt: None, solves: 0 }
+    }
+
+    /// Newton solves this run has made so far (all entries together).
+    pub fn solves(&self) -> usize {
+        self.solves
     }
 }
 
@@ -202,6 +283,7 @@ impl LoadRun<'_> {
     /// The certified equilibrium at this load from `from`, with its observables.
     fn equilibrium(&mut self, load: f64, from: &[f64]) -> Result<LoadStep, LoadError> {
         self.set_load(load);
+        self.solves += 1;
         let m = newton::minimize(&self.ridge.model, from, &self.solve, &Default::default())
             .map_err(|error| LoadError::Minimize { load, error })?;
         self.observe(load, m)
@@ -212,6 +294,7 @@ impl LoadRun<'_> {
     fn continue_branch(&mut self, load: f64, from: &[f64]) -> Result<Continued, LoadError> {
         self.set_load(load);
         let settings = SolveSettings { max_iterations: self.load.branch_iterations, ..self.solve };
+        self.solves += 1;
         match newton::minimize(&self.ridge.model, from, &settings, &Default::default()) {
             Ok(m) => Ok(Continued::Equilibrium(self.observe(load, m)?)),
             Err(MinimizeError::MaxIterations { state, .. }) => Ok(Continued::Departed(state.q)),
@@ -264,6 +347,11 @@ impl LoadRun<'_> {
         let branch: Vec<&LoadStep> =
             std::iter::once(&path.rest).chain(path.steps.iter().take(path.threshold.map_or(path.steps.len(), |t| t + 1))).collect();
         let top = branch.last().map_or(0.0, |s| s.delta);
+        if let Some(t) = path.threshold
+            && target > top
+        {
+            return Err(LoadError::PastThreshold { target, delta_c: top, load_c: path.steps[t].load });
+        }
         if !(target > 0.0 && target <= top) {
             return Err(LoadError::Target { target, range: top });
         }
@@ -276,6 +364,7 @@ impl LoadRun<'_> {
         let coordinate = |load: f64| if logarithmic { load.ln() } else { load };
         let (mut f_lo, mut f_hi) = (lo.delta - target, hi.delta - target);
         let mut side = 0i8;
+        let mut closest = lo.delta;
         for _ in 0..60 {
             let (x_lo, x_hi) = (coordinate(lo.load), coordinate(hi.load));
             let x = x_lo - f_lo * (x_hi - x_lo) / (f_hi - f_lo);
@@ -288,6 +377,9 @@ impl LoadRun<'_> {
             let f = step.delta - target;
             if f.abs() <= tolerance * target {
                 return Ok(step);
+            }
+            if f.abs() < (closest - target).abs() {
+                closest = step.delta;
             }
             // Illinois: halve the stale end's residual when the same end is kept twice.
             if f < 0.0 {
@@ -304,23 +396,95 @@ impl LoadRun<'_> {
                 side = 1;
             }
         }
-        Err(LoadError::Target { target, range: top })
+        Err(LoadError::NotReached { target, delta: closest })
+    }
+
+    /// The start of the resting relaxation: `q_start` plus the seeded imperfection.
+    fn start(&self, q_start: &[f64]) -> Vec<f64> {
+        let mut q = q_start.to_vec();
+        if self.load.imperfection > 0.0 {
+            let imp = imperfection(self.ridge, self.load.imperfection, self.load.seed);
+            q.iter_mut().zip(imp).for_each(|(s, d)| *s += d);
+        }
+        q
+    }
+
+    /// The resting equilibrium from `q_start` (plus the imperfection), Δ = 0, reported to
+    /// `on_step`; and the vertex distance there.
+    fn rest(&mut self, q_start: &[f64]) -> Result<(LoadStep, f64), LoadError> {
+        let start = self.start(q_start);
+        let mut rest = self.equilibrium(0.0, &start)?;
+        let d0 = vertex_distance(self.ridge, &rest.q);
+        rest.delta = 0.0;
+        (self.on_step)(&rest);
+        Ok((rest, d0))
+    }
+
+    /// The first load of the path: the tip potential at rest holds
+    /// `first_potential_fraction` of the resting energy.
+    fn first_load(&mut self, rest: &LoadStep) -> f64 {
+        self.set_load(1.0);
+        let unit = self.ridge.model.energies(&rest.q).potential;
+        self.load.first_potential_fraction * rest.energies.total / unit
+    }
+
+    /// The certified equilibrium at load `c_p` ≥ 0: relax at rest from `q_start` (plus the
+    /// imperfection), then raise C_P geometrically from the path's first load by `growth`
+    /// (the last step landing on `c_p`), each Newton solve from the last, each step reported to
+    /// `on_step`. The result's `buckled` says whether the ridge-line strain collapsed on the
+    /// way (MODEL.md §6), i.e. the state is past buckling.
+    pub fn at_load(&mut self, c_p: f64, q_start: &[f64]) -> Result<LoadStep, LoadError> {
+        let (rest, d0) = self.rest(q_start)?;
+        if c_p <= 0.0 {
+            return Ok(rest);
+        }
+        let mut load = self.first_load(&rest).min(c_p);
+        let mut last = rest;
+        let mut buckled = false;
+        for _ in 0..self.load.max_steps.max(1) {
+            let mut step = self.equilibrium(load, &last.q)?;
+            step.delta = d0 - vertex_distance(self.ridge, &step.q);
+            buckled |= last.load > 0.0 && collapsed(&last, step.ridge_strain);
+            step.buckled = buckled;
+            (self.on_step)(&step);
+            if load >= c_p {
+                return Ok(step);
+            }
+            last = step;
+            load = (load * self.load.growth).min(c_p);
+        }
+        Err(LoadError::Steps { target: c_p, steps: self.load.max_steps, load: last.load })
+    }
+
+    /// Displacement control without a path computed beforehand: the pre-buckled equilibrium
+    /// with Δ = `target` (to `tolerance`·target). The load path is run from `q_start` only as
+    /// far as needed — until Δ passes the target, or to the refined threshold if the ridge
+    /// buckles first — then [`LoadRun::at_delta`] solves for C_P on it. A target past the
+    /// threshold is [`LoadError::PastThreshold`], naming Δ_c.
+    pub fn to_delta(&mut self, target: f64, tolerance: f64, q_start: &[f64]) -> Result<LoadStep, LoadError> {
+        if !(target > 0.0 && target.is_finite()) {
+            return Err(LoadError::Target { target, range: 0.0 });
+        }
+        let path = self.path(q_start, target)?;
+        self.at_delta(&path, target, tolerance)
     }
 
     /// Relax at rest, then raise the load until the ridge buckles; refine the threshold.
     pub fn run(&mut self, q_start: &[f64]) -> Result<LoadPath, LoadError> {
-        let mut rest = self.equilibrium(0.0, q_start)?;
-        let d0 = vertex_distance(self.ridge, &rest.q);
-        rest.delta = 0.0;
-        (self.on_step)(&rest);
-        // First load: potential at rest = fraction × resting energy.
-        self.set_load(1.0);
-        let unit = self.ridge.model.energies(&rest.q).potential;
-        let mut load = self.load.first_potential_fraction * rest.energies.total / unit;
+        self.path(q_start, f64::INFINITY)
+    }
+
+    /// [`LoadRun::run`], stopping early (no threshold) once a pre-buckled Δ reaches `stop_delta`.
+    fn path(&mut self, q_start: &[f64], stop_delta: f64) -> Result<LoadPath, LoadError> {
+        let (rest, d0) = self.rest(q_start)?;
+        let mut load = self.first_load(&rest);
         let mut growth = self.load.growth;
         let mut steps: Vec<LoadStep> = Vec::new();
         let mut last = rest.clone();
         while steps.len() < self.load.max_steps && load <= self.load.max_load {
+            if last.delta >= stop_delta {
+                break;
+            }
             // Past the threshold: the buckled state found (or the state reached on the way).
             let beyond: Option<(f64, Option<LoadStep>, Vec<f64>)> = match self.continue_branch(load, &last.q)? {
                 Continued::Departed(q) => Some((load, None, q)),

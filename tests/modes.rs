@@ -2,8 +2,10 @@
 //! against a matrix with known spectrum, residuals, inertia, indefinite Hessians, mode shapes,
 //! and the `modes` / `buckle --modes` command lines.
 
+use ridgesim::ErrorClass;
 use ridgesim::config::{Ridge, RidgeConfig};
 use ridgesim::energy::HessianKind;
+use ridgesim::load::{LoadError, LoadRun, LoadSettings, LoadStep};
 use ridgesim::modes::{EigenMethod, Metric, ModeSettings, Modes, dof_mass, lowest_modes, lowest_modes_of, mode_shape};
 use ridgesim::solve::SolveSettings;
 use ridgesim::solve::ldlt::SparseLdlt;
@@ -289,4 +291,37 @@ fn buckle_records_eigenvalue_columns() {
     let l: f64 = first[lowest_col].parse().unwrap();
     let e1: f64 = first[header.len() - 3].parse().unwrap();
     assert!((l - e1).abs() <= 1e-9 * e1.abs());
+}
+
+#[test]
+fn load_run_gives_the_equilibrium_at_a_load_and_at_a_delta() {
+    // The `modes` equilibria through `LoadRun` (λ = 2e-3, coarsest mesh). Before `modes` used
+    // `LoadRun`, its own bisection put Δ = 3e-3 at C_P = 1.1563818686901924e-12, where raising
+    // C_P geometrically by 1.5 gave Δ = 0.0029998567710332047.
+    let mut ridge = RidgeConfig { lambda: 2e-3, resolution: 1, ..Default::default() }.build().unwrap();
+    let start = ridge.rest_guess();
+    let mut quiet = |_: &LoadStep| {};
+    let mut run = LoadRun::new(&mut ridge, SolveSettings::default(), LoadSettings::default(), &mut quiet);
+    assert_eq!(run.load.growth, 1.5);
+    let rest = run.at_load(0.0, &start).unwrap();
+    assert_eq!((rest.load, rest.delta, rest.buckled), (0.0, 0.0, false));
+    let at = run.at_load(1.1563818686901924e-12, &start).unwrap();
+    assert!(at.stable && !at.buckled);
+    assert!(rel(at.delta, 0.0029998567710332047) < 1e-6, "Δ = {}", at.delta);
+    // Displacement control lands on the same state: Δ to its tolerance, the same load.
+    let d = run.to_delta(at.delta, 1e-6, &start).unwrap();
+    assert!(rel(d.delta, at.delta) <= 1e-6, "Δ = {} for {}", d.delta, at.delta);
+    assert!(rel(d.load, at.load) < 1e-4, "C_P = {:e} for {:e}", d.load, at.load);
+    assert!(d.stable && !d.buckled);
+    // A Δ past the buckling threshold is an input error that names Δ_c.
+    match run.to_delta(0.05, 1e-4, &start) {
+        Err(e @ LoadError::PastThreshold { .. }) => {
+            let LoadError::PastThreshold { delta_c, load_c, .. } = e else { unreachable!() };
+            assert!(delta_c > 5e-3 && delta_c < 0.05 && load_c > at.load, "Δ_c = {delta_c}, C_P = {load_c:e}");
+            assert_eq!(e.class(), ErrorClass::Input);
+            assert!(e.to_string().contains("Δ_c"), "{e}");
+        }
+        other => panic!("{:?}", other.map(|s| s.delta)),
+    }
+    assert!(matches!(run.to_delta(-1e-3, 1e-4, &start), Err(LoadError::Target { .. })));
 }

@@ -190,7 +190,8 @@ fn time_to_accuracy(history: &[(f64, Vec<f64>)], reference: &[f64], rel: f64) ->
 /// Shift-invert normal modes against the baseline without shift-invert on the same Hessian
 /// (issue 5).
 fn modes(a: &BenchArgs) -> Result<(), CliError> {
-    use crate::modes::{EigenMethod, Metric, ModeSettings, lowest_modes_ordered, nested_dissection};
+    use crate::modes::{EigenMethod, Metric, ModeSettings, lowest_modes_ordered};
+    use crate::solve::ordering::nested_dissection;
     use crate::solve::SolveSettings;
     let config = a.ridge.config()?;
     let time_limit = a.time_limit.unwrap_or(60.0);

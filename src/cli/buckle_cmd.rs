@@ -126,13 +126,8 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         modes: a.modes,
         ..Default::default()
     };
-    let mut start = ridge.rest_guess();
-    if a.imperfection > 0.0 {
-        let imp = crate::load::imperfection(&ridge, a.imperfection, a.seed);
-        for (s, d) in start.iter_mut().zip(imp) {
-            *s += d;
-        }
-    }
+    // LoadRun adds the seeded imperfection of `load` itself.
+    let start = ridge.rest_guess();
     let show = !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let bar = if show { indicatif::ProgressBar::new_spinner() } else { indicatif::ProgressBar::hidden() };
     let mut on_step = |s: &LoadStep| {

@@ -135,12 +135,7 @@ impl HessianPattern {
 
     /// y = A x for the stored symmetric matrix A (both triangles stored).
     pub fn mul_vec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
-        y.iter_mut().for_each(|v| *v = 0.0);
-        for (j, &xj) in x.iter().enumerate().take(self.n) {
-            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
-                y[self.row_idx[k]] += values[k] * xj;
-            }
-        }
+        crate::solve::sparse::mul_vec(self.matrix_ref(values), x, y)
     }
 
     /// Position of the first row of node `row_node`'s block in column (col_node, c).

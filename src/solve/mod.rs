@@ -6,6 +6,8 @@ pub mod lbfgs;
 pub mod ldlt;
 pub mod linesearch;
 pub mod newton;
+pub mod ordering;
+pub(crate) mod sparse;
 pub mod trust;
 
 use crate::energy::Energies;
