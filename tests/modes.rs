@@ -264,8 +264,13 @@ fn modes_command_rejects_bad_options_with_exit_2() {
         let r = ridgesim(&args);
         assert_eq!(r.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&r.stderr));
         let err = String::from_utf8_lossy(&r.stderr);
-        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
-        assert!(err.contains(field), "{args:?}: {err}");
+        if ["metric", "method"].contains(&field) && !args.contains(&"dense") {
+            // Parsed by clap (ValueEnum): its usage error names the option and the allowed values.
+            assert!(err.contains(&format!("'--{field}")) && err.contains("possible values"), "{args:?}: {err}");
+        } else {
+            assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+            assert!(err.contains(field), "{args:?}: {err}");
+        }
     }
 }
 

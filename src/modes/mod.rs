@@ -379,10 +379,7 @@ pub fn lowest_modes_ordered(
         return Err(ModeError::Mass { dofs: n });
     }
     if settings.count > n {
-        return Err(ModeError::Input(InputError::new(
-            "count",
-            format!("got {}, the matrix has only {n} rows", settings.count),
-        )));
+        return Err(ModeError::Input(InputError::new("count", format!("got {}, the matrix has only {n} rows", settings.count))));
     }
     // Parallel overhead dominates below a few thousand unknowns.
     let settings = &ModeSettings { threads: if n < SEQUENTIAL_BELOW { 1 } else { settings.threads }, ..*settings };

@@ -100,7 +100,11 @@ fn positive_shift(
     Err(ModeError::NoPositiveShift)
 }
 
-pub(super) fn shift_invert(a: SparseColMatRef<'_, usize, f64>, order: Option<&[usize]>, settings: &ModeSettings) -> Result<Modes, ModeError> {
+pub(super) fn shift_invert(
+    a: SparseColMatRef<'_, usize, f64>,
+    order: Option<&[usize]>,
+    settings: &ModeSettings,
+) -> Result<Modes, ModeError> {
     let n = a.nrows();
     let k = settings.count;
     let par = settings.par();

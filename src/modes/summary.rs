@@ -244,9 +244,9 @@ impl ModesSummary {
             self.solves.equilibrium_newton_solves,
             self.seconds.equilibrium
         );
-        let certificate = self.certificate.map_or(String::new(), |c| {
-            format!(", inertia: {} eigenvalues below τ = {:.6e} (certified)", c.eigenvalues_below, c.tau)
-        });
+        let certificate = self
+            .certificate
+            .map_or(String::new(), |c| format!(", inertia: {} eigenvalues below τ = {:.6e} (certified)", c.eigenvalues_below, c.tau));
         s += &format!(
             "  {} lowest modes, {} metric ({}), {}: σ = {:.3e}, {} negative eigenvalue(s){certificate}, {:.2} s\n",
             self.count,
