@@ -223,6 +223,10 @@ fn modes_command_writes_eigenvalues_shapes_and_vtu() {
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     let stdout: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
     assert_eq!(s["eigenvalues"], stdout["eigenvalues"]);
+    // The typed summary reads back (the library's struct is the format).
+    let typed: ridgesim::modes::ModesSummary = serde_json::from_value(s.clone()).unwrap();
+    assert_eq!(typed.modes.len(), 4);
+    assert_eq!(serde_json::to_value(&typed).unwrap(), s);
     let e: Vec<f64> = s["eigenvalues"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     assert_eq!(e.len(), 4);
     assert!(e.is_sorted() && e[0] > 0.0, "{e:?}");
