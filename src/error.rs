@@ -85,7 +85,8 @@ impl Error {
     pub fn class(&self) -> ErrorClass {
         match self {
             Error::Input(_) | Error::Build(_) => ErrorClass::Input,
-            Error::Minimize(_) | Error::Load(_) | Error::Failed(_) => ErrorClass::Computation,
+            Error::Minimize(_) | Error::Failed(_) => ErrorClass::Computation,
+            Error::Load(e) => e.class(),
             Error::Modes(e) => e.class(),
             Error::Io { .. } => ErrorClass::Io,
             Error::Vtu(e) => e.class(),

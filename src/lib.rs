@@ -39,6 +39,7 @@ pub mod mesh;
 pub mod modes;
 pub mod observe;
 pub mod parallel;
+mod rng;
 pub mod sheet;
 pub mod solve;
 pub mod vec3;

@@ -1,5 +1,5 @@
 //! Loading and buckling (issue 4) on a coarse mesh: the threshold, the energy jump and the new
-//! ridge, against MODEL.md §9 with the issue's tolerances.
+//! ridge, against docs/model.md §9 with the issue's tolerances.
 
 use std::process::Command;
 

@@ -2,8 +2,10 @@
 //! against a matrix with known spectrum, residuals, inertia, indefinite Hessians, mode shapes,
 //! and the `modes` / `buckle --modes` command lines.
 
+use ridgesim::ErrorClass;
 use ridgesim::config::{Ridge, RidgeConfig};
 use ridgesim::energy::HessianKind;
+use ridgesim::load::{LoadError, LoadRun, LoadSettings, LoadStep};
 use ridgesim::modes::{EigenMethod, Metric, ModeSettings, Modes, dof_mass, lowest_modes, lowest_modes_of, mode_shape};
 use ridgesim::solve::SolveSettings;
 use ridgesim::solve::ldlt::SparseLdlt;
@@ -179,7 +181,7 @@ fn mode_shapes_are_sane_at_the_symmetric_rest_state() {
         assert!((0.0..=1.0).contains(&s.ridge_fraction));
         assert_eq!(s.normal.len(), ridge.model.sheet.n_nodes());
     }
-    // The two lowest are the soft flank translations (MODEL.md §5): extended, mostly off the ridge.
+    // The two lowest are the soft flank translations (docs/model.md §5): extended, mostly off the ridge.
     let s = mode_shape(&ridge.model, q, &modes.vectors[0]);
     assert!(s.ridge_fraction < 0.5, "{s:?}");
 }
@@ -221,6 +223,10 @@ fn modes_command_writes_eigenvalues_shapes_and_vtu() {
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     let stdout: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
     assert_eq!(s["eigenvalues"], stdout["eigenvalues"]);
+    // The typed summary reads back (the library's struct is the format).
+    let typed: ridgesim::modes::ModesSummary = serde_json::from_value(s.clone()).unwrap();
+    assert_eq!(typed.modes.len(), 4);
+    assert_eq!(serde_json::to_value(&typed).unwrap(), s);
     let e: Vec<f64> = s["eigenvalues"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     assert_eq!(e.len(), 4);
     assert!(e.is_sorted() && e[0] > 0.0, "{e:?}");
@@ -262,8 +268,13 @@ fn modes_command_rejects_bad_options_with_exit_2() {
         let r = ridgesim(&args);
         assert_eq!(r.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&r.stderr));
         let err = String::from_utf8_lossy(&r.stderr);
-        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
-        assert!(err.contains(field), "{args:?}: {err}");
+        if ["metric", "method"].contains(&field) && !args.contains(&"dense") {
+            // Parsed by clap (ValueEnum): its usage error names the option and the allowed values.
+            assert!(err.contains(&format!("'--{field}")) && err.contains("possible values"), "{args:?}: {err}");
+        } else {
+            assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+            assert!(err.contains(field), "{args:?}: {err}");
+        }
     }
 }
 
@@ -289,4 +300,37 @@ fn buckle_records_eigenvalue_columns() {
     let l: f64 = first[lowest_col].parse().unwrap();
     let e1: f64 = first[header.len() - 3].parse().unwrap();
     assert!((l - e1).abs() <= 1e-9 * e1.abs());
+}
+
+#[test]
+fn load_run_gives_the_equilibrium_at_a_load_and_at_a_delta() {
+    // The `modes` equilibria through `LoadRun` (λ = 2e-3, coarsest mesh). Before `modes` used
+    // `LoadRun`, its own bisection put Δ = 3e-3 at C_P = 1.1563818686901924e-12, where raising
+    // C_P geometrically by 1.5 gave Δ = 0.0029998567710332047.
+    let mut ridge = RidgeConfig { lambda: 2e-3, resolution: 1, ..Default::default() }.build().unwrap();
+    let start = ridge.rest_guess();
+    let mut quiet = |_: &LoadStep| {};
+    let mut run = LoadRun::new(&mut ridge, SolveSettings::default(), LoadSettings::default(), &mut quiet);
+    assert_eq!(run.load.growth, 1.5);
+    let rest = run.at_load(0.0, &start).unwrap();
+    assert_eq!((rest.load, rest.delta, rest.buckled), (0.0, 0.0, false));
+    let at = run.at_load(1.1563818686901924e-12, &start).unwrap();
+    assert!(at.stable && !at.buckled);
+    assert!(rel(at.delta, 0.0029998567710332047) < 1e-6, "Δ = {}", at.delta);
+    // Displacement control lands on the same state: Δ to its tolerance, the same load.
+    let d = run.to_delta(at.delta, 1e-6, &start).unwrap();
+    assert!(rel(d.delta, at.delta) <= 1e-6, "Δ = {} for {}", d.delta, at.delta);
+    assert!(rel(d.load, at.load) < 1e-4, "C_P = {:e} for {:e}", d.load, at.load);
+    assert!(d.stable && !d.buckled);
+    // A Δ past the buckling threshold is an input error that names Δ_c.
+    match run.to_delta(0.05, 1e-4, &start) {
+        Err(e @ LoadError::PastThreshold { .. }) => {
+            let LoadError::PastThreshold { delta_c, load_c, .. } = e else { unreachable!() };
+            assert!(delta_c > 5e-3 && delta_c < 0.05 && load_c > at.load, "Δ_c = {delta_c}, C_P = {load_c:e}");
+            assert_eq!(e.class(), ErrorClass::Input);
+            assert!(e.to_string().contains("Δ_c"), "{e}");
+        }
+        other => panic!("{:?}", other.map(|s| s.delta)),
+    }
+    assert!(matches!(run.to_delta(-1e-3, 1e-4, &start), Err(LoadError::Target { .. })));
 }

@@ -77,11 +77,8 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     let load = a.load_settings()?;
     super::check_output_dir(&a.out)?;
     let mut ridge = config.build()?;
-    let mut start = ridge.rest_guess();
-    if load.imperfection > 0.0 {
-        let imperfection = crate::load::imperfection(&ridge, load.imperfection, load.seed);
-        start.iter_mut().zip(imperfection).for_each(|(s, d)| *s += d);
-    }
+    // LoadRun adds the seeded imperfection of `load` to the start itself.
+    let start = ridge.rest_guess();
     let bar = if super::show_progress(a.quiet, a.json) { indicatif::ProgressBar::new_spinner() } else { indicatif::ProgressBar::hidden() };
     let mut on_step = |s: &LoadStep| {
         let e = s.energies.bending + s.energies.stretching;

@@ -6,7 +6,9 @@ pub mod lbfgs;
 pub mod ldlt;
 pub mod linesearch;
 pub mod newton;
+pub mod ordering;
 pub mod relax;
+pub(crate) mod sparse;
 pub mod trust;
 
 use crate::energy::Energies;
