@@ -9,11 +9,17 @@ use crate::sheet::Sheet;
 /// Everything that defines one ridge problem.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RidgeConfig {
+    /// Thickness aspect ratio λ = sqrt(κ/(Yh))/X (docs/model.md §1).
     pub lambda: f64,
+    /// Dihedral angle π − 2α between the flanks, degrees (90 = cube edge).
     pub dihedral_deg: f64,
+    /// Flank length: short (square sheet) or long (kite).
     pub flanks: Flanks,
+    /// Mesh resolution knob N ≥ 1 (docs/model.md §3).
     pub resolution: u32,
+    /// Poisson ratio of the stretching energy.
     pub nu: f64,
+    /// Poisson ratio of the bending energy (the paper's 0).
     pub nu_b: f64,
 }
 
@@ -33,17 +39,23 @@ impl Default for RidgeConfig {
 
 /// The ridge built from a config: mesh bookkeeping, geometry and energy model.
 pub struct Ridge {
+    /// The configuration it was built from.
     pub config: RidgeConfig,
+    /// Mirror planes, vertex lines and the sharp-fold embedding.
     pub geometry: RidgeGeometry,
+    /// The graded mesh with its ridge-line and vertex bookkeeping.
     pub mesh: RidgeMesh,
+    /// The energy model (sheet, material, optional load and reference state).
     pub model: Model,
 }
 
 impl RidgeConfig {
+    /// The mesh part of the configuration.
     pub fn mesh_spec(&self) -> MeshSpec {
         MeshSpec { lambda: self.lambda, nu: self.nu, flanks: self.flanks, resolution: self.resolution }
     }
 
+    /// Check every field against its allowed range; the error names the field.
     pub fn validate(&self) -> Result<(), InputError> {
         self.mesh_spec().validate()?;
         RidgeGeometry::new(self.dihedral_deg, self.flanks)?;
@@ -51,6 +63,7 @@ impl RidgeConfig {
         Ok(())
     }
 
+    /// Validate, then build geometry, mesh, sheet and energy model.
     pub fn build(&self) -> Result<Ridge, crate::Error> {
         self.validate()?;
         let geometry = RidgeGeometry::new(self.dihedral_deg, self.flanks)?;
@@ -70,7 +83,7 @@ impl Ridge {
     pub fn rest_guess(&self) -> Vec<f64> {
         let width = self.config.lambda.cbrt();
         let amplitude = 0.5 * width;
-        let sheet = &self.model.sheet;
+        let sheet = &self.model.sheet();
         let x: Vec<crate::vec3::Vec3> = (0..sheet.n_nodes())
             .map(|i| {
                 let v = sheet.mesh.material[i][1];
@@ -93,7 +106,7 @@ impl Ridge {
     /// interpolated linearly on the other mesh's triangles (material coordinates), then reduced
     /// onto this mesh's constraints. Used for mesh continuation (coarse → fine).
     pub fn interpolate_from(&self, other: &Ridge, q: &[f64]) -> Vec<f64> {
-        let src = &other.model.sheet;
+        let src = &other.model.sheet();
         let x_src = src.positions(q);
         let disp: Vec<crate::vec3::Vec3> = x_src.iter().zip(&src.x0).map(|(a, b)| crate::vec3::sub(*a, *b)).collect();
         // Strips between consecutive distinct u-coordinates of the source mesh.
@@ -113,7 +126,7 @@ impl Ridge {
             let l2 = ((b[0] - a[0]) * (p[1] - a[1]) - (p[0] - a[0]) * (b[1] - a[1])) / det;
             [1.0 - l1 - l2, l1, l2]
         };
-        let sheet = &self.model.sheet;
+        let sheet = &self.model.sheet();
         let x: Vec<crate::vec3::Vec3> = sheet
             .mesh
             .material

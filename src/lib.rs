@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! ridgesim: stretching ridges in thin elastic sheets, their response to load and their buckling
 //! (DiDonna, *Scaling of the buckling transition of ridges in thin sheets*). The model — units
 //! X = 1, κ = 1, Yh = 1/λ², geometry, mesh, energies, loading, observables — is described in the

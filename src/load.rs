@@ -196,7 +196,7 @@ pub fn tip_centres(ridge: &Ridge) -> [crate::vec3::Vec3; 2] {
 }
 
 fn vertex_distance(ridge: &Ridge, q: &[f64]) -> f64 {
-    let x = ridge.model.sheet.positions(q);
+    let x = ridge.model.sheet().positions(q);
     let [a, b] = ridge.mesh.vertex_nodes;
     crate::vec3::norm(crate::vec3::sub(x[b], x[a]))
 }
@@ -224,7 +224,7 @@ fn collapsed(previous: &LoadStep, strain: f64) -> bool {
 /// coordinates (add it to a state).
 pub fn imperfection(ridge: &Ridge, amplitude: f64, seed: u64) -> Vec<f64> {
     let mut rng = crate::rng::SplitMix64::new(seed);
-    let sheet = &ridge.model.sheet;
+    let sheet = &ridge.model.sheet();
     let x: Vec<crate::vec3::Vec3> = (0..sheet.n_nodes())
         .map(|i| {
             let v = sheet.mesh.material[i][1];
@@ -303,7 +303,7 @@ impl LoadRun<'_> {
     }
 
     fn observe(&mut self, load: f64, m: Minimized) -> Result<LoadStep, LoadError> {
-        let x = self.ridge.model.sheet.positions(&m.q);
+        let x = self.ridge.model.sheet().positions(&m.q);
         let profile = ridge_profile(self.ridge, &m.q, &x);
         let t_eigen = std::time::Instant::now();
         let eigenvalues = if self.load.modes > 0 {
@@ -316,7 +316,7 @@ impl LoadRun<'_> {
             Some(&l) => Some(l),
             None => {
                 if self.eigen_ldlt.is_none() {
-                    self.eigen_ldlt = SparseLdlt::analyse(self.ridge.model.pattern.symbolic_ref()).ok();
+                    self.eigen_ldlt = SparseLdlt::analyse(self.ridge.model.pattern().symbolic_ref()).ok();
                 }
                 let par = self.solve.par();
                 self.eigen_ldlt.as_mut().and_then(|l| newton::lowest_eigenvalue_with(l, &self.ridge.model, &m.q, par))

@@ -31,7 +31,7 @@ pub fn ridge_observables(ridge: &Ridge, x: &[Vec3]) -> RidgeObservables {
         let (mut sum, mut count) = (0.0, 0usize);
         for (i, p) in ridge.mesh.mesh.material.iter().enumerate() {
             if p[1] * side as f64 > 0.8 * c {
-                sum += dot(sub(x[i], ridge.model.sheet.x0[i]), n);
+                sum += dot(sub(x[i], ridge.model.sheet().x0[i]), n);
                 count += 1;
             }
         }
@@ -63,7 +63,7 @@ pub struct RidgeProfile {
 
 /// Averages of per-triangle fields over the triangles touching both ends of each segment.
 fn line_averages(ridge: &Ridge, line: &[usize], strain: &[[f64; 3]], curvature: &[[f64; 3]]) -> Vec<([f64; 3], [f64; 3])> {
-    let mesh = &ridge.model.sheet.mesh;
+    let mesh = &ridge.model.sheet().mesh;
     // Triangles of each line node, in triangle order (an index array: no hash order).
     let mut on_line = vec![false; mesh.material.len()];
     for &n in line {
@@ -99,7 +99,7 @@ fn line_averages(ridge: &Ridge, line: &[usize], strain: &[[f64; 3]], curvature: 
 pub fn ridge_profile(ridge: &Ridge, q: &[f64], _x: &[Vec3]) -> RidgeProfile {
     let fields = ridge.model.triangle_fields(q);
     let h = ridge.model.material.thickness();
-    let material = &ridge.model.sheet.mesh.material;
+    let material = &ridge.model.sheet().mesh.material;
     let line = &ridge.mesh.ridge_line;
     let (mut s, mut strain, mut curvature, mut longitudinal) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (k, (e, c)) in line_averages(ridge, line, &fields.strain, &fields.curvature).into_iter().enumerate() {
@@ -246,7 +246,7 @@ fn fit_plane(points: &[Vec3]) -> (Vec3, Vec3) {
 /// the line where planes fitted to the far flanks (|v| > 0.6 c) intersect.
 pub fn sag(ridge: &Ridge, x: &[Vec3]) -> f64 {
     let c = ridge.config.flanks.corner_v();
-    let material = &ridge.model.sheet.mesh.material;
+    let material = &ridge.model.sheet().mesh.material;
     let flank = |side: f64| -> Vec<Vec3> { (0..x.len()).filter(|&i| material[i][1] * side > 0.6 * c).map(|i| x[i]).collect() };
     let (c1, n1) = fit_plane(&flank(1.0));
     let (c2, n2) = fit_plane(&flank(-1.0));

@@ -15,7 +15,12 @@ pub enum Opposite {
     Node(usize),
     /// Sheet edge with a mirror plane: the mirror image of the triangle's own vertex `node`
     /// across plane `plane`.
-    Mirror { node: usize, plane: usize },
+    Mirror {
+        /// The triangle's own vertex that is mirrored.
+        node: usize,
+        /// The mirror plane (index into the sheet's planes).
+        plane: usize,
+    },
     /// Free edge: the triangle's own vertex reflected across the edge line inside the triangle's
     /// current plane. Its height is zero whatever the configuration, so it carries no derivative.
     Free,
@@ -44,7 +49,7 @@ pub struct StretchElement {
 }
 
 /// A point of an element stencil in terms of reduced coordinates:
-/// r_p = offset + Σ_c jac[c]·q[dof + c], c < ndof.
+/// r_p = offset + Σ_c `jac[c]`·q[dof + c], c < ndof.
 #[derive(Clone, Copy, Debug)]
 pub struct StencilPoint {
     /// Index into the element's local node list.

@@ -2,7 +2,7 @@
 
 /// A 3-vector.
 pub type Vec3 = [f64; 3];
-/// A 3×3 matrix, row-major (m[i] is row i).
+/// A 3×3 matrix, row-major (`m[i]` is row i).
 pub type Mat3 = [[f64; 3]; 3];
 
 /// a + b.
@@ -54,7 +54,7 @@ pub fn mat_t_vec(m: &Mat3, a: Vec3) -> Vec3 {
         m[0][2] * a[0] + m[1][2] * a[1] + m[2][2] * a[2],
     ]
 }
-/// The cross-product matrix [a]×, with [a]× b = a × b.
+/// The cross-product matrix `[a]×`, with `[a]× b = a × b`.
 #[inline]
 pub fn skew(a: Vec3) -> Mat3 {
     [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]

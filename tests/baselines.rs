@@ -245,7 +245,7 @@ fn report_timings() {
     let (lambda, resolution, limit) = (var("LAMBDA", 1e-3), var("RESOLUTION", 2.0) as u32, var("LIMIT", 60.0));
     let model = RidgeConfig { lambda, resolution, ..Default::default() }.build().unwrap().model;
     let q0 = vec![0.0; model.n_dofs()];
-    println!("λ = {lambda:e}, resolution {resolution}: {} nodes, {} dofs", model.sheet.n_nodes(), model.n_dofs());
+    println!("λ = {lambda:e}, resolution {resolution}: {} nodes, {} dofs", model.sheet().n_nodes(), model.n_dofs());
     let certify = SolveSettings { tolerance: 1e-8, ..Default::default() };
     let n = newton::minimize(&model, &q0, &certify, &Default::default()).unwrap();
     println!(

@@ -94,9 +94,9 @@ fn assembly_is_bit_identical_across_calls_and_thread_counts() {
             let mut g1 = vec![0.0; model.n_dofs()];
             let eg = model.energy_gradient(&q, &mut g1);
             let mut g2 = vec![0.0; model.n_dofs()];
-            let mut h = vec![0.0; model.pattern.nnz()];
+            let mut h = vec![0.0; model.pattern().nnz()];
             let egh = model.energy_gradient_hessian(&q, &mut g2, &mut h, HessianKind::Exact);
-            let mut hp = vec![0.0; model.pattern.nnz()];
+            let mut hp = vec![0.0; model.pattern().nnz()];
             model.energy_gradient_hessian(&q, &mut g2, &mut hp, HessianKind::Projected);
             let es = [e, eg, egh].map(|e| [e.bending, e.stretching, e.potential, e.total]);
             (es, g1, g2, h, hp)
@@ -125,10 +125,10 @@ fn sheet_construction_is_bit_identical() {
     // differed in the last bits between two builds in one process.
     let a = ridge(1);
     let b = ridge(1);
-    assert_eq!(a.model.sheet.node_planes, b.model.sheet.node_planes);
-    let flat = |r: &Ridge| -> Vec<u64> { r.model.sheet.basis.iter().flatten().flatten().map(|v| v.to_bits()).collect() };
+    assert_eq!(a.model.sheet().node_planes, b.model.sheet().node_planes);
+    let flat = |r: &Ridge| -> Vec<u64> { r.model.sheet().basis.iter().flatten().flatten().map(|v| v.to_bits()).collect() };
     assert_eq!(flat(&a), flat(&b));
-    let x0 = |r: &Ridge| -> Vec<u64> { r.model.sheet.x0.iter().flatten().map(|v| v.to_bits()).collect() };
+    let x0 = |r: &Ridge| -> Vec<u64> { r.model.sheet().x0.iter().flatten().map(|v| v.to_bits()).collect() };
     assert_eq!(x0(&a), x0(&b));
 }
 
@@ -140,11 +140,11 @@ fn ldlt_is_reproducible_at_a_fixed_thread_count() {
     let model = &ridge.model;
     let q = ridge.rest_guess();
     let mut g = vec![0.0; model.n_dofs()];
-    let mut h = vec![0.0; model.pattern.nnz()];
+    let mut h = vec![0.0; model.pattern().nnz()];
     model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Projected);
     let solve = |par: faer::Par| {
-        let mut ldlt = SparseLdlt::analyse(model.pattern.symbolic_ref()).unwrap();
-        ldlt.factorize(model.pattern.matrix_ref(&h), 1e-8, par).unwrap();
+        let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).unwrap();
+        ldlt.factorize(model.pattern().matrix_ref(&h), 1e-8, par).unwrap();
         let mut x = g.clone();
         ldlt.solve_in_place(&mut x, par);
         x

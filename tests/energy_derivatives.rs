@@ -14,7 +14,7 @@ fn perturbed(model: &Model, amplitude: f64, seed: u64) -> Vec<f64> {
 
 /// Dofs to probe: those of both vertices, a far corner, an edge node, interior nodes.
 fn probe_dofs(model: &Model) -> Vec<usize> {
-    let s = &model.sheet;
+    let s = &model.sheet();
     let mut nodes = vec![];
     for (i, planes) in s.node_planes.iter().enumerate() {
         if planes.len() == 2 && nodes.iter().filter(|&&n: &&usize| s.node_planes[n].len() == 2).count() < 4 {
@@ -117,8 +117,8 @@ fn tip_potential_derivatives_match_finite_differences() {
     let mut q = perturbed(&model, 1e-3, 3);
     for side in 0..2 {
         let v = if side == 0 { -1 } else { 1 };
-        let node = model.sheet.mesh.material.iter().position(|p| p[0] == 0.5 * v as f64 && p[1] == 0.0).unwrap();
-        q[model.sheet.dof_offset[node]] += 0.02;
+        let node = model.sheet().mesh.material.iter().position(|p| p[0] == 0.5 * v as f64 && p[1] == 0.0).unwrap();
+        q[model.sheet().dof_offset[node]] += 0.02;
     }
     model.load = Some(TipLoad { strength: 1e-12, centres: [g.vertex_line(-1).0, g.vertex_line(1).0] });
     let e = model.energies(&q);
@@ -131,8 +131,8 @@ fn tip_potential_derivatives_match_finite_differences() {
 fn shell_reference_derivatives_and_zero_rest_energy() {
     let mut model = ridge_model(1e-2, 90.0, Flanks::Short, 1);
     let q_ref = perturbed(&model, 5e-3, 5);
-    let x_ref = model.sheet.positions(&q_ref);
-    model.reference = Some(Reference::from_configuration(&model.sheet, &x_ref));
+    let x_ref = model.sheet().positions(&q_ref);
+    model.reference = Some(Reference::from_configuration(&model.sheet(), &x_ref));
     let e = model.energies(&q_ref);
     assert!(e.total.abs() < 1e-20, "reference state has energy {e:?}");
     let mut g = vec![0.0; model.n_dofs()];

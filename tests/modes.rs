@@ -179,7 +179,7 @@ fn mode_shapes_are_sane_at_the_symmetric_rest_state() {
         assert!((s.centre - 0.5).abs() < 1e-6, "centre {}", s.centre);
         assert!((0.0..=0.5).contains(&s.from_vertex));
         assert!((0.0..=1.0).contains(&s.ridge_fraction));
-        assert_eq!(s.normal.len(), ridge.model.sheet.n_nodes());
+        assert_eq!(s.normal.len(), ridge.model.sheet().n_nodes());
     }
     // The two lowest are the soft flank translations (docs/model.md §5): extended, mostly off the ridge.
     let s = mode_shape(&ridge.model, q, &modes.vectors[0]);

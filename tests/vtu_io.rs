@@ -371,7 +371,7 @@ fn state_vtu_has_every_field_and_round_trips() {
     use ridgesim::io::state::{SheetFromVtuError, sheet_from_vtu, state_vtu, write_state_vtu};
     let config = ridgesim::config::RidgeConfig { lambda: 1e-2, resolution: 1, ..Default::default() };
     let ridge = config.build().expect("ridge");
-    let sheet = &ridge.model.sheet;
+    let sheet = &ridge.model.sheet();
     let q: Vec<f64> = (0..sheet.n_dofs).map(|i| 1e-3 * (i as f64).sin()).collect();
     let summary = serde_json::json!({ "lambda": 1e-2, "note": "a -- b" });
     let vtu = state_vtu(&ridge, &q, &summary);

@@ -70,7 +70,7 @@ pub fn run(a: BenchArgs) -> Result<(), CliError> {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| CliError::Failed(e.to_string()))?;
         let (te, tg, th) = pool.install(|| {
             let mut g = vec![0.0; n];
-            let mut h = vec![0.0; model.pattern.nnz()];
+            let mut h = vec![0.0; model.pattern().nnz()];
             let te = best(a.repeat, || {
                 std::hint::black_box(model.energies(&q));
             });
@@ -87,11 +87,11 @@ pub fn run(a: BenchArgs) -> Result<(), CliError> {
     let summary = serde_json::json!({
         "ridgesim_version": super::VERSION,
         "config": config,
-        "nodes": model.sheet.n_nodes(),
-        "triangles": model.sheet.mesh.triangles.len(),
+        "nodes": model.sheet().n_nodes(),
+        "triangles": model.sheet().mesh.triangles.len(),
         "dofs": n,
-        "hessian_nnz": model.pattern.nnz(),
-        "colors": model.pattern.colors.len(),
+        "hessian_nnz": model.pattern().nnz(),
+        "colors": model.pattern().colors.len(),
         "setup_s": setup,
         "timings": rows,
     });
@@ -103,10 +103,10 @@ pub fn run(a: BenchArgs) -> Result<(), CliError> {
             super::VERSION,
             config.lambda,
             config.resolution,
-            model.sheet.n_nodes(),
+            model.sheet().n_nodes(),
             n,
-            model.pattern.nnz(),
-            model.pattern.colors.len(),
+            model.pattern().nnz(),
+            model.pattern().colors.len(),
             setup
         );
         println!("  threads   energy      energy+grad   energy+grad+Hessian   (best of {})", a.repeat);
@@ -150,7 +150,7 @@ fn solvers(a: &BenchArgs) -> Result<(), CliError> {
             "gradient_norm": m.gradient_norm, "energy": m.energies.total, "converged": converged,
             "speedup_of_newton": m.seconds / newton.seconds}));
     }
-    let summary = serde_json::json!({"ridgesim_version": super::VERSION, "config": config, "nodes": ridge.model.sheet.n_nodes(),
+    let summary = serde_json::json!({"ridgesim_version": super::VERSION, "config": config, "nodes": ridge.model.sheet().n_nodes(),
         "target_gradient_norm": target, "time_limit_s": time_limit, "runs": rows});
     if a.json {
         print_json(&summary);
@@ -160,7 +160,7 @@ fn solvers(a: &BenchArgs) -> Result<(), CliError> {
             super::VERSION,
             config.lambda,
             config.resolution,
-            ridge.model.sheet.n_nodes(),
+            ridge.model.sheet().n_nodes(),
             target,
             time_limit
         );
@@ -222,8 +222,8 @@ fn modes(a: &BenchArgs) -> Result<(), CliError> {
     let rel_res =
         |m: &crate::modes::Modes| m.residuals.iter().zip(&m.eigenvalues).map(|(r, l)| r / l.abs().max(1e-300)).fold(0.0, f64::max);
     let summary = serde_json::json!({
-        "ridgesim_version": super::VERSION, "config": config, "nodes": model.sheet.n_nodes(), "dofs": model.n_dofs(),
-        "hessian_nnz": model.pattern.nnz(), "threads": base.threads, "count": a.count, "metric": metric,
+        "ridgesim_version": super::VERSION, "config": config, "nodes": model.sheet().n_nodes(), "dofs": model.n_dofs(),
+        "hessian_nnz": model.pattern().nnz(), "threads": base.threads, "count": a.count, "metric": metric,
         "relax_s": relax.seconds, "hessian_assembly_s": assembly, "ordering_s": ordering,
         "shift_invert": {"seconds": si.seconds, "factor_seconds": si.factor_seconds, "factorizations": si.factorizations,
             "solves": si.applications, "shift": si.shift, "certificate": si.certificate, "eigenvalues": si.eigenvalues,
@@ -242,9 +242,9 @@ fn modes(a: &BenchArgs) -> Result<(), CliError> {
             super::VERSION,
             config.lambda,
             config.resolution,
-            model.sheet.n_nodes(),
+            model.sheet().n_nodes(),
             model.n_dofs(),
-            model.pattern.nnz(),
+            model.pattern().nnz(),
             a.count,
             metric.name(),
             base.threads

@@ -50,7 +50,7 @@ struct MeshSummary {
 pub fn run(a: MeshArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
     let ridge = config.build()?;
-    let (sheet, mesh) = (&ridge.model.sheet, &ridge.mesh);
+    let (sheet, mesh) = (&ridge.model.sheet(), &ridge.mesh);
     let q = mesh.mesh.quality();
     let h = crate::mesh::thickness(config.lambda, config.nu);
     let (w, bis) = (&mesh.grading, &mesh.bisector);

@@ -21,14 +21,18 @@ pub const VERSION: &str = crate::VERSION;
     name = "ridgesim",
     version,
     about = "Stretching ridges in thin elastic sheets: rest, load, buckling",
+    long_about = None,
     allow_negative_numbers = true
 )]
+/// The `ridgesim` command line.
 pub struct Cli {
     #[command(subcommand)]
+    /// The subcommand.
     pub command: Command,
 }
 
 #[derive(Subcommand, Debug)]
+/// The subcommands.
 pub enum Command {
     /// Relax the ridge from its sharp fold to a certified minimum (the main job).
     Relax(relax_cmd::RelaxArgs),
@@ -57,6 +61,7 @@ pub fn exit_code(e: &crate::Error) -> u8 {
     e.class().exit_code()
 }
 
+/// Parse the command line, run the command, turn its error into the exit code.
 pub fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,

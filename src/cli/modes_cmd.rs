@@ -112,7 +112,7 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
     let summary = ModesSummary::new(&ridge, &state, &modes, &settings, rows.iter().map(|r| r.0.clone()).collect(), (solves, seconds));
     let json = serde_json::to_value(&summary).unwrap_or_default();
     // modes.vtu: the state, and per mode its normal displacement and 3-D displacement.
-    let mut vtu = super::mesh_cmd::sheet_vtu(&ridge.model.sheet, &ridge.model.sheet.positions(&state.q), &json);
+    let mut vtu = super::mesh_cmd::sheet_vtu(&ridge.model.sheet(), &ridge.model.sheet().positions(&state.q), &json);
     for (j, (_, shape)) in rows.iter().enumerate() {
         vtu.point_data.push(DataArray { name: format!("mode_{}", j + 1), components: 1, values: shape.normal.clone() });
         let values = shape.displacement.iter().flatten().copied().collect();

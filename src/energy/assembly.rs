@@ -10,7 +10,7 @@ use crate::sheet::Sheet;
 use crate::vec3::{Mat3, Vec3, dot, mat_vec};
 
 /// A slice that parallel workers may write at disjoint indices.
-pub struct SyncSlice {
+pub(crate) struct SyncSlice {
     ptr: *mut f64,
     len: usize,
 }
@@ -18,13 +18,13 @@ unsafe impl Sync for SyncSlice {}
 unsafe impl Send for SyncSlice {}
 impl SyncSlice {
     /// Wrap a slice; the caller keeps it alive and unaliased while the wrapper is used.
-    pub fn new(s: &mut [f64]) -> SyncSlice {
+    pub(crate) fn new(s: &mut [f64]) -> SyncSlice {
         SyncSlice { ptr: s.as_mut_ptr(), len: s.len() }
     }
     /// # Safety
     /// No other thread may access index i concurrently.
     #[inline]
-    pub unsafe fn add(&self, i: usize, v: f64) {
+    pub(crate) unsafe fn add(&self, i: usize, v: f64) {
         debug_assert!(i < self.len);
         unsafe { *self.ptr.add(i) += v };
     }
@@ -160,7 +160,7 @@ impl HessianPattern {
     ///
     /// # Safety
     /// No other thread may touch the dofs or Hessian columns of this element's nodes.
-    pub unsafe fn scatter(
+    pub(crate) unsafe fn scatter(
         &self,
         sheet: &Sheet,
         t: usize,
@@ -205,7 +205,7 @@ impl HessianPattern {
     ///
     /// # Safety
     /// No other thread may touch this node's dofs or columns.
-    pub unsafe fn scatter_node(
+    pub(crate) unsafe fn scatter_node(
         &self,
         sheet: &Sheet,
         node: usize,

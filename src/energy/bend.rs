@@ -23,7 +23,7 @@ pub struct BendOut {
     pub energy: f64,
     /// Gradient per stencil point: three own, three opposite (zero for a free ghost).
     pub grad: [Vec3; 6],
-    /// Hessian blocks H[p][q] between stencil points (zero when not asked).
+    /// Hessian blocks `H[p][q]` between stencil points (zero when not asked).
     pub hess: [[Mat3; 6]; 6],
 }
 

@@ -120,16 +120,17 @@ const IDENTITY_METRIC: [[f64; 2]; 2] = [[1.0, 0.0], [0.0, 1.0]];
 
 /// The energy of one sheet: geometry, material, load, reference; the Hessian pattern built once.
 pub struct Model {
-    /// Mesh, constraints and element data.
-    pub sheet: Sheet,
+    /// Mesh, constraints and element data (private: the pattern is built from it).
+    sheet: Sheet,
     /// Material constants.
     pub material: Material,
     /// Tip load, if any.
     pub load: Option<TipLoad>,
     /// Shell reference state, if any (None: flat sheet).
     pub reference: Option<Reference>,
-    /// Sparsity pattern of the Hessian and the element colouring.
-    pub pattern: HessianPattern,
+    /// Sparsity pattern of the Hessian and the element colouring (private: built from the
+    /// sheet, and must stay in step with it).
+    pattern: HessianPattern,
 }
 
 /// Element output in stencil-point coordinates.
@@ -145,6 +146,16 @@ impl Model {
     pub fn new(sheet: Sheet, material: Material) -> Model {
         let pattern = HessianPattern::new(&sheet);
         Model { sheet, material, load: None, reference: None, pattern }
+    }
+
+    /// Mesh, constraints and element data.
+    pub fn sheet(&self) -> &Sheet {
+        &self.sheet
+    }
+
+    /// Sparsity pattern of the Hessian and the element colouring.
+    pub fn pattern(&self) -> &HessianPattern {
+        &self.pattern
     }
 
     /// Number of reduced coordinates.

@@ -13,13 +13,13 @@ pub struct StretchParams {
     pub nu: f64,
 }
 
-/// Energy, gradient (one 3-vector per vertex) and, when asked, Hessian blocks H[a][b].
+/// Energy, gradient (one 3-vector per vertex) and, when asked, Hessian blocks `H[a][b]`.
 pub struct StretchOut {
     /// Element stretching energy.
     pub energy: f64,
     /// Gradient with respect to each vertex position.
     pub grad: [Vec3; 3],
-    /// Hessian blocks H[a][b] (zero when not asked).
+    /// Hessian blocks `H[a][b]` (zero when not asked).
     pub hess: [[Mat3; 3]; 3],
 }
 

@@ -167,7 +167,7 @@ pub fn set_load(ridge: &mut Ridge, load: f64) {
 
 fn profile_of(ridge: &mut Ridge, step: &LoadStep) -> RidgeProfile {
     set_load(ridge, step.load);
-    let x = ridge.model.sheet.positions(&step.q);
+    let x = ridge.model.sheet().positions(&step.q);
     ridge_profile(ridge, &step.q, &x)
 }
 
@@ -203,7 +203,7 @@ pub fn buckle(
         ridgesim_version: crate::VERSION.to_string(),
         config,
         load_settings: load,
-        nodes: ridge.model.sheet.n_nodes(),
+        nodes: ridge.model.sheet().n_nodes(),
         rest: RestSummary {
             energy: e_rest,
             energies: path.rest.energies,

@@ -10,21 +10,26 @@ use crate::solve::SolveSettings;
 /// One rescaled bisector profile at a displacement-controlled state.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CollapseCurve {
+    /// Thickness λ.
     pub lambda: f64,
     /// Δ·λ^{−2/3} asked for.
     pub scaled_delta: f64,
     /// The state reached: Δ, C_P and energies.
     pub delta: f64,
+    /// C_P reached.
     pub load: f64,
+    /// Bending + stretching energy, κ.
     pub energy: f64,
     /// v·λ^{−1/3} (v ≥ 0, across the ridge along the bisector) and C_⊥·λ^{1/3}.
     pub v_scaled: Vec<f64>,
+    /// C_⊥·λ^{1/3} at each `v_scaled`.
     pub curvature_scaled: Vec<f64>,
 }
 
 /// How far the curves of one Δ·λ^{−2/3} are from one another.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CollapseSpread {
+    /// The Δ·λ^{−2/3} compared at.
     pub scaled_delta: f64,
     /// Largest (max − min)/mean of C_⊥·λ^{1/3} over the λ, on the grid v·λ^{−1/3} ∈ [v_min, v_max].
     pub max_relative_spread: f64,
@@ -33,25 +38,35 @@ pub struct CollapseSpread {
     pub spread_at_ridge: f64,
     /// (max − min)/mean of the profiles' peak values, and the peak positions v·λ^{−1/3}.
     pub peak_spread: f64,
+    /// Peak positions v·λ^{−1/3}, one per λ.
     pub peak_positions: Vec<f64>,
+    /// Lower end of the compared range of v·λ^{−1/3}.
     pub v_min: f64,
+    /// Upper end of the compared range of v·λ^{−1/3}.
     pub v_max: f64,
 }
 
 /// Per-λ outcome of the load path: threshold Δ_c·λ^{−2/3} and the time it took.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CollapseRun {
+    /// Thickness λ.
     pub lambda: f64,
+    /// Mesh nodes.
     pub nodes: usize,
+    /// Δ_c·λ^{−2/3} at the threshold (None: not reached).
     pub threshold_scaled_delta: Option<f64>,
+    /// Wall time, seconds.
     pub seconds: f64,
 }
 
 /// The collapse experiment's outcome: per-λ runs, the rescaled curves and their spreads.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Collapse {
+    /// Per-λ load paths.
     pub runs: Vec<CollapseRun>,
+    /// The rescaled profiles, per λ and Δ·λ^{−2/3}.
     pub curves: Vec<CollapseCurve>,
+    /// Their spreads, per Δ·λ^{−2/3}.
     pub spreads: Vec<CollapseSpread>,
 }
 
@@ -115,7 +130,7 @@ pub fn collapse(
         let threshold_scaled_delta = path.threshold.map(|k| path.steps[k].delta / l23);
         for &s in scaled {
             let step = run.at_delta(&path, s * l23, 1e-4)?;
-            let x = run.ridge.model.sheet.positions(&step.q);
+            let x = run.ridge.model.sheet().positions(&step.q);
             let profile = ridge_profile(run.ridge, &step.q, &x);
             let mut points: Vec<(f64, f64)> = profile
                 .bisector_v
@@ -135,7 +150,7 @@ pub fn collapse(
                 curvature_scaled: points.iter().map(|p| p.1).collect(),
             });
         }
-        let r = CollapseRun { lambda, nodes: run.ridge.model.sheet.n_nodes(), threshold_scaled_delta, seconds: t.elapsed().as_secs_f64() };
+        let r = CollapseRun { lambda, nodes: run.ridge.model.sheet().n_nodes(), threshold_scaled_delta, seconds: t.elapsed().as_secs_f64() };
         on_run(&r);
         runs.push(r);
     }

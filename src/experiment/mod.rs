@@ -3,7 +3,7 @@
 //! - [`relax`]: the summary of a resting ridge ([`relax::RelaxSummary`]);
 //! - [`sweep`]: the resting-ridge study over λ with its power-law fit, resumable;
 //! - [`buckle`]: the load path to the buckling threshold and its observables;
-//! - [`collapse`]: the bisector-profile collapse at equal Δ·λ^{−2/3}.
+//! - [`collapse`](mod@collapse): the bisector-profile collapse at equal Δ·λ^{−2/3}.
 
 pub mod buckle;
 pub mod collapse;

@@ -79,7 +79,7 @@ pub struct RelaxSummary {
 impl RelaxSummary {
     /// The summary of the state `m` of `ridge`, relaxed by `relaxation`.
     pub fn new(ridge: &Ridge, m: &Minimized, relaxation: &Relaxation) -> RelaxSummary {
-        let x = ridge.model.sheet.positions(&m.q);
+        let x = ridge.model.sheet().positions(&m.q);
         let obs = crate::observe::ridge_observables(ridge, &x);
         let c = ridge.config;
         let profile = crate::observe::ridge_profile(ridge, &m.q, &x);
@@ -92,8 +92,8 @@ impl RelaxSummary {
             dihedral_deg: c.dihedral_deg,
             flanks: c.flanks,
             resolution: c.resolution,
-            nodes: ridge.model.sheet.n_nodes(),
-            triangles: ridge.model.sheet.mesh.triangles.len(),
+            nodes: ridge.model.sheet().n_nodes(),
+            triangles: ridge.model.sheet().mesh.triangles.len(),
             dofs: ridge.model.n_dofs(),
             energy: m.energies,
             bending_to_stretching: finite(m.energies.bending / m.energies.stretching),

@@ -236,7 +236,7 @@ pub fn relax_row(
     if !m.is_result() {
         return Err(crate::Error::Failed(format!("λ = {lambda:e}: the minimiser stopped at a state that is not a certified minimum")));
     }
-    let x = ridge.model.sheet.positions(&m.q);
+    let x = ridge.model.sheet().positions(&m.q);
     let observables = crate::observe::ridge_observables(&ridge, &x);
     let refined = if refine {
         let fine = RidgeConfig { resolution: config.resolution + 1, ..config }.build()?;
@@ -251,7 +251,7 @@ pub fn relax_row(
     Ok(SweepRow {
         lambda,
         resolution: config.resolution,
-        nodes: ridge.model.sheet.n_nodes(),
+        nodes: ridge.model.sheet().n_nodes(),
         energy: m.energies,
         bending_to_stretching: m.energies.bending / m.energies.stretching,
         observables,

@@ -52,7 +52,7 @@ pub fn sheet_vtu(sheet: &Sheet, x: &[Vec3], summary: &impl Serialize) -> VtuMesh
 /// per unit material area), `strain` (Green strain ε₁₁, ε₁₂, ε₂₂) and `curvature` (C₁₁, C₁₂,
 /// C₂₂), both in material coordinates.
 pub fn state_vtu(ridge: &Ridge, q: &[f64], summary: &impl Serialize) -> VtuMesh {
-    let sheet = &ridge.model.sheet;
+    let sheet = &ridge.model.sheet();
     let x = sheet.positions(q);
     let f = ridge.model.triangle_fields(q);
     let mut vtu = sheet_vtu(sheet, &x, summary);

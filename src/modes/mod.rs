@@ -18,7 +18,7 @@
 //!   are exactly the lowest λ, for indefinite Hessians too. A second factorisation at τ just above
 //!   the k-th eigenvalue certifies (Sylvester's law of inertia) that no eigenvalue below τ was
 //!   missed. The factorisations use a geometric
-//!   [`nested_dissection`](crate::solve::ordering::nested_dissection) order of the mesh (a third
+//!   [`crate::solve::ordering::nested_dissection`] order of the mesh (a third
 //!   faster than AMD at 10⁵ nodes, same fill).
 //! * [`EigenMethod::Dense`]: dense eigendecompositions, for small meshes, to validate the sparse
 //!   path: of A (the inertia) and of (A − σI)⁻¹ by dense Cholesky (the lowest modes to relative
@@ -319,7 +319,7 @@ impl ModeError {
 
 /// Lumped material area of each node repeated on its reduced dofs (the mass metric).
 pub fn dof_mass(model: &Model) -> Vec<f64> {
-    let sheet = &model.sheet;
+    let sheet = &model.sheet();
     let mut m = vec![0.0; sheet.n_dofs];
     for i in 0..sheet.n_nodes() {
         for c in 0..sheet.dof_count[i] as usize {

@@ -36,7 +36,7 @@ pub struct ModeShape {
 
 /// Node normals at a state: the normalised sum of the incident triangles' unit normals.
 pub fn node_normals(model: &Model, x: &[Vec3]) -> Vec<Vec3> {
-    let sheet = &model.sheet;
+    let sheet = &model.sheet();
     let mut nn = vec![[0.0; 3]; sheet.n_nodes()];
     for t in 0..sheet.mesh.triangles.len() {
         let nt = sheet.triangle_normal(t, x);
@@ -49,7 +49,7 @@ pub fn node_normals(model: &Model, x: &[Vec3]) -> Vec<Vec3> {
 
 /// Shape descriptors of a mode `v` (reduced coordinates) at the state `q`.
 pub fn mode_shape(model: &Model, q: &[f64], v: &[f64]) -> ModeShape {
-    let sheet = &model.sheet;
+    let sheet = &model.sheet();
     let x = sheet.positions(q);
     let normals = node_normals(model, &x);
     let displacement: Vec<Vec3> = (0..sheet.n_nodes())

@@ -183,7 +183,7 @@ impl ModesSummary {
         ModesSummary {
             ridgesim_version: env!("CARGO_PKG_VERSION").to_string(),
             config: ridge.config,
-            nodes: ridge.model.sheet.n_nodes(),
+            nodes: ridge.model.sheet().n_nodes(),
             dofs: ridge.model.n_dofs(),
             load: state.load,
             delta: state.delta,

@@ -19,6 +19,7 @@ use std::time::Instant;
 pub struct CgSettings {
     /// Restart along −g every this many iterations (0 = only when PR+ or descent asks for it).
     pub restart_every: usize,
+    /// The strong-Wolfe line search.
     pub line_search: WolfeSettings,
 }
 

@@ -17,6 +17,7 @@ use std::time::Instant;
 pub struct LbfgsSettings {
     /// Number of stored (s, y) pairs.
     pub memory: usize,
+    /// The strong-Wolfe line search.
     pub line_search: WolfeSettings,
 }
 

@@ -44,8 +44,11 @@ use faer::{Conj, MatMut, Par, Side, Spec};
 /// Pivot signs of D in A + σI = L D Lᵀ (Sylvester: eigenvalue counts of A + σI).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Inertia {
+    /// Negative pivots (= negative eigenvalues, by Sylvester's law of inertia).
     pub negative: usize,
+    /// Zero pivots.
     pub zero: usize,
+    /// Positive pivots.
     pub positive: usize,
 }
 
@@ -294,6 +297,7 @@ impl SparseLdlt {
         LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(Conj::No, rhs, par, stack);
     }
 
+    /// Matrix dimension.
     pub fn n(&self) -> usize {
         self.n
     }

@@ -45,13 +45,16 @@ impl WolfeSettings {
 /// Buffers of one search, allocated once per minimisation. After a successful search `q` and
 /// `g` hold the accepted point and its gradient (swap them into the iterate).
 pub struct Workspace {
+    /// Trial coordinates.
     pub q: Vec<f64>,
+    /// Gradient at the trial coordinates.
     pub g: Vec<f64>,
     q_lo: Vec<f64>,
     g_lo: Vec<f64>,
 }
 
 impl Workspace {
+    /// Buffers for `n` coordinates.
     pub fn new(n: usize) -> Workspace {
         Workspace { q: vec![0.0; n], g: vec![0.0; n], q_lo: vec![0.0; n], g_lo: vec![0.0; n] }
     }
@@ -60,10 +63,13 @@ impl Workspace {
 /// An accepted step.
 #[derive(Clone, Copy, Debug)]
 pub struct Accepted {
+    /// Step length α.
     pub alpha: f64,
+    /// Energies at q + αd.
     pub energies: Energies,
     /// φ'(α) = g(q + αd)ᵀd.
     pub slope: f64,
+    /// Energy-gradient evaluations used.
     pub evaluations: usize,
     /// Both strong Wolfe conditions hold (false: only sufficient decrease, budget exhausted).
     pub wolfe: bool,
@@ -72,6 +78,7 @@ pub struct Accepted {
 /// No step with sufficient decrease was found.
 #[derive(Clone, Copy, Debug)]
 pub struct Failed {
+    /// Energy-gradient evaluations used.
     pub evaluations: usize,
 }
 

@@ -17,10 +17,13 @@ use crate::energy::Energies;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
+    /// Certified line-search Newton (projected, then exact Hessian; LDLᵀ inertia certificate).
     Newton,
     /// Trust-region Newton (truncated CG preconditioned by the projected Hessian).
     Trust,
+    /// Nonlinear conjugate gradients (Polak–Ribière+, strong Wolfe): the paper's method.
     Cg,
+    /// L-BFGS with a strong-Wolfe line search.
     Lbfgs,
 }
 
@@ -42,6 +45,7 @@ impl std::str::FromStr for Method {
 pub struct SolveSettings {
     /// Stop when the reduced gradient norm, in units of κ/X, is below this.
     pub tolerance: f64,
+    /// Iteration limit.
     pub max_iterations: usize,
     /// Threads for the linear algebra (assembly uses rayon's pool).
     pub threads: usize,
@@ -66,6 +70,7 @@ impl Minimized {
 }
 
 impl SolveSettings {
+    /// faer's parallelism for these settings' thread count.
     pub fn par(&self) -> faer::Par {
         if self.threads <= 1 { faer::Par::Seq } else { faer::Par::rayon(self.threads) }
     }
@@ -75,20 +80,28 @@ impl SolveSettings {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
+    /// The gradient met the tolerance (or the Newton decrement reached round-off).
     Converged,
     /// Gradient small but the Hessian has a negative eigenvalue and no descent was found.
     Saddle,
+    /// Stopped short (iterations, time, or a failed line search).
     NotConverged,
 }
 
 /// One iteration of a minimiser (progress and history).
 #[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct IterationRecord {
+    /// Iteration number.
     pub iteration: usize,
+    /// Total energy after the step, κ.
     pub energy: f64,
+    /// Reduced gradient norm after the step, κ/X.
     pub gradient_norm: f64,
+    /// Step length taken (line search α, or the trust step's P-norm).
     pub step: f64,
+    /// Diagonal shift of the Hessian factorised.
     pub shift: f64,
+    /// Whether the exact (not the projected) Hessian was used.
     pub exact: bool,
 }
 
@@ -96,19 +109,27 @@ pub struct IterationRecord {
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Minimized {
     #[serde(skip)]
+    /// The state: reduced coordinates.
     pub q: Vec<f64>,
+    /// Its energy terms, κ.
     pub energies: Energies,
+    /// Reduced gradient norm, κ/X.
     pub gradient_norm: f64,
+    /// Iterations taken (over every continuation stage).
     pub iterations: usize,
     /// Energy change of the last step.
     pub last_energy_change: f64,
     /// Certified: no negative Hessian eigenvalue (LDLᵀ inertia). Only Newton certifies; the
     /// baselines report false unless certified afterwards.
     pub stable: bool,
+    /// Negative eigenvalues of the exact Hessian found by the certificate.
     pub negative_eigenvalues: usize,
+    /// Why the minimiser stopped.
     pub reason: StopReason,
+    /// Wall time, seconds.
     pub seconds: f64,
     #[serde(skip)]
+    /// Per-iteration record.
     pub history: Vec<IterationRecord>,
 }
 

@@ -34,7 +34,7 @@ impl Default for NewtonSettings {
 
 /// Mean absolute diagonal of a stored Hessian (scale for shifts).
 pub(crate) fn diagonal_scale(model: &Model, values: &[f64]) -> f64 {
-    let p = &model.pattern;
+    let p = &model.pattern();
     let mut s = 0.0;
     for j in 0..p.n {
         for k in p.col_ptr[j]..p.col_ptr[j + 1] {
@@ -57,7 +57,7 @@ pub(crate) fn factorize_positive(
     scale: f64,
     par: faer::Par,
 ) -> Result<Option<(f64, Inertia)>, MinimizeError> {
-    let a = model.pattern.matrix_ref(values);
+    let a = model.pattern().matrix_ref(values);
     let mut shift = 0.0;
     loop {
         match ldlt.factorize(a, shift, par) {
@@ -117,7 +117,7 @@ pub(crate) fn certify_or_escape(
 ) -> Result<Certificate, MinimizeError> {
     let n = q.len();
     model.energy_gradient_hessian(q, g, h, HessianKind::Exact);
-    let a = model.pattern.matrix_ref(h);
+    let a = model.pattern().matrix_ref(h);
     let inertia = match ldlt.factorize(a, 0.0, par) {
         Ok(i) => i,
         Err(LdltError::Breakdown(_)) => Inertia { negative: 0, zero: 1, positive: n - 1 },
@@ -155,12 +155,12 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
     let par = settings.par();
     let mut q = q0.to_vec();
     let mut g = vec![0.0; n];
-    let mut h = vec![0.0; model.pattern.nnz()];
+    let mut h = vec![0.0; model.pattern().nnz()];
     let mut e = model.energy_gradient(&q, &mut g);
     if !e.total.is_finite() {
         return Err(MinimizeError::NonFinite { iteration: 0, energies: e });
     }
-    let mut ldlt = SparseLdlt::analyse(model.pattern.symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
+    let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
     let mut exact = false;
     let mut shift = 0.0;
     let mut history = Vec::new();
@@ -338,7 +338,7 @@ pub(crate) fn partial(q: Vec<f64>, e: Energies, gn: f64, iterations: usize, star
 /// Lowest eigenvalue of the exact Hessian at q: factorise H + σI positive definite, inverse
 /// iteration for the dominant eigenvector of (H + σI)⁻¹, then the Rayleigh quotient with H.
 pub fn lowest_eigenvalue(model: &Model, q: &[f64], par: faer::Par) -> Option<f64> {
-    let mut ldlt = SparseLdlt::analyse(model.pattern.symbolic_ref()).ok()?;
+    let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).ok()?;
     lowest_eigenvalue_with(&mut ldlt, model, q, par)
 }
 
@@ -346,12 +346,12 @@ pub fn lowest_eigenvalue(model: &Model, q: &[f64], par: faer::Par) -> Option<f64
 pub fn lowest_eigenvalue_with(ldlt: &mut SparseLdlt, model: &Model, q: &[f64], par: faer::Par) -> Option<f64> {
     let n = model.n_dofs();
     let mut g = vec![0.0; n];
-    let mut h = vec![0.0; model.pattern.nnz()];
+    let mut h = vec![0.0; model.pattern().nnz()];
     model.energy_gradient_hessian(q, &mut g, &mut h, HessianKind::Exact);
     let scale = diagonal_scale(model, &h);
     factorize_positive(ldlt, model, &h, 0.0, f64::INFINITY, scale, par).ok()??;
     let v = lowest_mode(ldlt, n, par);
     let mut hv = vec![0.0; n];
-    model.pattern.mul_vec(&h, &v, &mut hv);
+    model.pattern().mul_vec(&h, &v, &mut hv);
     Some(dot(&v, &hv) / dot(&v, &v))
 }

@@ -9,8 +9,8 @@ use crate::energy::Model;
 /// second half coupled to the first (in the Hessian's node graph) are the separator, eliminated
 /// last; recurse on both halves down to 96 nodes. Each node's dofs stay together.
 pub fn nested_dissection(model: &Model) -> Vec<usize> {
-    let sheet = &model.sheet;
-    let p = &model.pattern;
+    let sheet = &model.sheet();
+    let p = &model.pattern();
     let nn = sheet.n_nodes();
     let mut node_of = vec![0usize; sheet.n_dofs];
     for i in 0..nn {

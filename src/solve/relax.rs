@@ -188,10 +188,10 @@ fn build(config: RidgeConfig) -> Result<Ridge, MinimizeError> {
 pub fn certify(ridge: &Ridge, mut m: Minimized, par: faer::Par) -> Result<Minimized, MinimizeError> {
     let model = &ridge.model;
     let mut g = vec![0.0; model.n_dofs()];
-    let mut h = vec![0.0; model.pattern.nnz()];
+    let mut h = vec![0.0; model.pattern().nnz()];
     model.energy_gradient_hessian(&m.q, &mut g, &mut h, HessianKind::Exact);
-    let mut ldlt = SparseLdlt::analyse(model.pattern.symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
-    match ldlt.factorize(model.pattern.matrix_ref(&h), 0.0, par) {
+    let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
+    match ldlt.factorize(model.pattern().matrix_ref(&h), 0.0, par) {
         Ok(inertia) => {
             m.stable = inertia.negative == 0 && inertia.zero == 0;
             m.negative_eigenvalues = inertia.negative;

@@ -75,7 +75,7 @@ fn steihaug(model: &Model, h: &[f64], ldlt: &mut SparseLdlt, g: &[f64], radius: 
     let (mut zpz, mut zpd, mut dpd) = (0.0, 0.0, rho);
     let mut hd = vec![0.0; n];
     for k in 0..max_cg {
-        model.pattern.mul_vec(h, &d, &mut hd);
+        model.pattern().mul_vec(h, &d, &mut hd);
         let kappa = dot(&d, &hd);
         let alpha = rho / kappa;
         if kappa <= 0.0 || zpz + 2.0 * alpha * zpd + alpha * alpha * dpd >= radius * radius {
@@ -108,13 +108,13 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, tr: &TrustS
     let par = settings.par();
     let mut q = q0.to_vec();
     let mut g = vec![0.0; n];
-    let mut h = vec![0.0; model.pattern.nnz()];
-    let mut p = vec![0.0; model.pattern.nnz()];
+    let mut h = vec![0.0; model.pattern().nnz()];
+    let mut p = vec![0.0; model.pattern().nnz()];
     let mut e = model.energy_gradient(&q, &mut g);
     if !e.total.is_finite() {
         return Err(MinimizeError::NonFinite { iteration: 0, energies: e });
     }
-    let mut ldlt = SparseLdlt::analyse(model.pattern.symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
+    let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
     let g0 = norm(&g).max(1e-300);
     let mut radius = f64::NAN;
     let mut history = Vec::new();
@@ -181,7 +181,7 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, tr: &TrustS
         let accepted = loop {
             let step = steihaug(model, &h, &mut ldlt, &g, radius, eta, tr.max_cg, par);
             cg_total += step.iterations;
-            model.pattern.mul_vec(&h, &step.z, &mut hz);
+            model.pattern().mul_vec(&h, &step.z, &mut hz);
             let predicted = -(dot(&g, &step.z) + 0.5 * dot(&step.z, &hz));
             for i in 0..n {
                 trial[i] = q[i] + step.z[i];
