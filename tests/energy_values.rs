@@ -84,7 +84,7 @@ fn curvature_fit_recovers_a_quadratic_surface() {
     let m = model(free_patch(&|p| [p[0], p[1], 0.5 * (a * p[0] * p[0] + 2.0 * b * p[0] * p[1] + c * p[1] * p[1])]));
     let fields = m.triangle_fields(&vec![0.0; m.n_dofs()]);
     let mut checked = 0;
-    for (t, bend) in m.sheet.bend.iter().enumerate() {
+    for (t, bend) in m.sheet().bend.iter().enumerate() {
         if bend.opposite.iter().any(|o| matches!(o, Opposite::Free)) {
             continue;
         }
@@ -103,7 +103,7 @@ fn cylinder_has_curvature_one_over_radius() {
     let radius = 2.0;
     let m = model(free_patch(&|p| [radius * (p[0] / radius).sin(), p[1], radius * (1.0 - (p[0] / radius).cos())]));
     let fields = m.triangle_fields(&vec![0.0; m.n_dofs()]);
-    for (t, bend) in m.sheet.bend.iter().enumerate() {
+    for (t, bend) in m.sheet().bend.iter().enumerate() {
         if bend.opposite.iter().all(|o| !matches!(o, Opposite::Free)) {
             let k = fields.curvature[t];
             assert!((k[0].abs() - 1.0 / radius).abs() < 2e-3, "{k:?}");
