@@ -161,6 +161,21 @@ fn an_interrupted_sweep_resumes_from_its_written_rows() {
     assert!(j["fit"]["exponent_b"].as_f64().unwrap() < 0.0);
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3);
+    // Typed: the summary reads back as a SweepSummary, and the resumed row is bit-identical.
+    let typed: ridgesim::experiment::sweep::SweepSummary = serde_json::from_value(j.clone()).unwrap();
+    let earlier: ridgesim::experiment::sweep::SweepRow = serde_json::from_value(before).unwrap();
+    assert_eq!(typed.rows[0].energy.total.to_bits(), earlier.energy.total.to_bits());
+    assert_eq!(typed.rows[0], earlier);
+    // Another tolerance is another study: nothing is resumed.
+    let third = ridgesim(&["relax", "--sweep", "--resolution", "1", "--lambdas", "1e-3", "--no-refine", "--resume", "--tolerance", "1e-6", "--out", o]);
+    assert!(third.status.success(), "{}", String::from_utf8_lossy(&third.stderr));
+    assert!(!String::from_utf8_lossy(&third.stderr).contains("resumed"));
+    // A truncated sweep.json is an error under --resume, never silently dropped.
+    let text = std::fs::read_to_string(out.join("sweep.json")).unwrap();
+    std::fs::write(out.join("sweep.json"), &text[..text.len() / 2]).unwrap();
+    let fourth = ridgesim(&["relax", "--sweep", "--resolution", "1", "--lambdas", "1e-3", "--no-refine", "--resume", "--out", o]);
+    assert_eq!(fourth.status.code(), Some(2), "{}", String::from_utf8_lossy(&fourth.stderr));
+    assert!(String::from_utf8_lossy(&fourth.stderr).contains("sweep.json"));
 }
 
 #[test]

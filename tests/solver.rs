@@ -14,8 +14,15 @@ fn newton_finds_a_certified_minimum_from_the_sharp_fold() {
         let q0 = vec![0.0; model.n_dofs()];
         let m = newton::minimize(&model, &q0, &SolveSettings { tolerance: 1e-8, ..Default::default() }, &Default::default()).unwrap();
         assert!(m.stable && m.reason == StopReason::Converged);
-        // Converged to the tolerance, or certified at round-off level (then |g| is still tiny).
-        assert!(m.iterations > 0 && m.gradient_norm < 1e-6, "|g| = {:e} after {} iterations", m.gradient_norm, m.iterations);
+        // Converged to the tolerance, or certified where the energy no longer changes beyond
+        // round-off (the gradient's round-off floor grows like λ⁻²).
+        // Newton certifies at round-off when its decrement ½gᵀH⁻¹g is below 1e-14 |E|; with the
+        // stiff in-plane modes that leaves |g| far below its start but possibly above 1e-8.
+        let mut g0 = vec![0.0; model.n_dofs()];
+        model.energy_gradient(&q0, &mut g0);
+        let g0 = g0.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!(m.iterations > 0, "iterated from the sharp fold");
+        assert!(m.gradient_norm < 1e-8 || m.gradient_norm < 1e-6 * g0, "|g| = {:e} (start {g0:e})", m.gradient_norm);
         let start = model.energies(&q0);
         assert!(m.energies.total < start.total);
         // Independent check of the certificate: the exact Hessian at the result factors with
