@@ -303,8 +303,7 @@ impl LoadRun<'_> {
     }
 
     fn observe(&mut self, load: f64, m: Minimized) -> Result<LoadStep, LoadError> {
-        let x = self.ridge.model.sheet().positions(&m.q);
-        let profile = ridge_profile(self.ridge, &m.q, &x);
+        let profile = ridge_profile(self.ridge, &m.q);
         let t_eigen = std::time::Instant::now();
         let eigenvalues = if self.load.modes > 0 {
             let settings = crate::modes::ModeSettings { count: self.load.modes, threads: self.solve.threads, ..Default::default() };

@@ -257,12 +257,6 @@ pub fn ridge_mesh_mapped(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) -
     RidgeMesh { mesh: Mesh { material, triangles }, node_edges, vertex_nodes, ridge_line, bisector, grading: w.to_vec() }
 }
 
-/// The plain tensor grid (every row at v = w_j).
-pub fn ridge_mesh(w: &[f64], flanks: Flanks) -> RidgeMesh {
-    let w1 = w[1];
-    ridge_mesh_mapped(w, flanks, &move |_| w1)
-}
-
 /// Signed area of a material triangle (positive when counter-clockwise).
 pub fn signed_area(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))

@@ -96,7 +96,7 @@ fn line_averages(ridge: &Ridge, line: &[usize], strain: &[[f64; 3]], curvature: 
 /// The ridge-line and bisector profiles of the state `q` (the `x` argument is unused; kept for
 /// the callers' convenience): per mesh segment of each line, the fields averaged over the
 /// triangles that touch both of its ends.
-pub fn ridge_profile(ridge: &Ridge, q: &[f64], _x: &[Vec3]) -> RidgeProfile {
+pub fn ridge_profile(ridge: &Ridge, q: &[f64]) -> RidgeProfile {
     let fields = ridge.model.triangle_fields(q);
     let h = ridge.model.material.thickness();
     let material = &ridge.model.sheet().mesh.material;

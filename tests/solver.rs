@@ -92,7 +92,7 @@ fn the_default_start_finds_the_outward_rest_state_below_the_inward_branch() {
     assert!(obs_in.flank_displacement.iter().all(|&d| d < 0.0));
     // docs/model.md §7 orientation values at the midpoint: ε_ss λ^{-2/3} ≈ −0.2 … −0.3, C_⊥ λ^{1/3} ≈ 0.5.
     let x = ridge.model.sheet().positions(&outward.q);
-    let (e_mid, c_mid) = ridgesim::observe::ridge_profile(&ridge, &outward.q, &x).near_midpoint();
+    let (e_mid, c_mid) = ridgesim::observe::ridge_profile(&ridge, &outward.q).near_midpoint();
     let (e_s, c_s) = (e_mid * 1e-3f64.powf(-2.0 / 3.0), c_mid * 1e-3f64.cbrt());
     assert!((-0.35..=-0.15).contains(&e_s), "scaled midpoint strain {e_s}");
     assert!((0.35..=0.65).contains(&c_s), "scaled midpoint curvature {c_s}");

@@ -6,9 +6,7 @@ use crate::geometry::Flanks;
 use crate::io::vtu::write_vtu;
 use std::path::PathBuf;
 
-/// Forwarder kept for the commands that still build their .vtu here; use
-/// [`crate::io::state::sheet_vtu`].
-pub use crate::io::state::sheet_vtu;
+use crate::io::state::sheet_vtu;
 
 /// Options of `ridgesim mesh`.
 #[derive(clap::Args, Debug)]

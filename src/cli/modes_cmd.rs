@@ -17,6 +17,8 @@ use std::time::Instant;
 pub struct ModesArgs {
     #[command(flatten)]
     pub ridge: RidgeArgs,
+    #[command(flatten)]
+    pub threads: super::ThreadArgs,
     /// Tip load C_P ≥ 0 of the equilibrium (default: the resting ridge).
     #[arg(long, allow_hyphen_values = true, conflicts_with = "delta")]
     pub load: Option<f64>,
@@ -87,6 +89,8 @@ fn settings(a: &ModesArgs) -> Result<(Option<f64>, LoadSettings, ModeSettings), 
 pub fn run(a: ModesArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
     let (load, load_settings, settings) = settings(&a)?;
+    let settings = ModeSettings { threads: a.threads.count(), ..settings };
+    super::check_output_dir(&a.out)?;
     let mut ridge = config.build()?;
     let dofs = ridge.model.n_dofs();
     if settings.count > dofs {
@@ -99,20 +103,20 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
     }
     let show = !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let t0 = Instant::now();
-    let (state, solves) = equilibrium(&mut ridge, load, a.delta, load_settings, show)?;
-    let seconds = t0.elapsed().as_secs_f64();
-    if show {
-        eprintln!(
-            "  C_P = {:.4e}, Δ = {:.5e} ({solves} solves, {seconds:.1} s); {} lowest modes …",
-            state.load, state.delta, settings.count
-        );
-    }
-    let modes = lowest_modes(&ridge.model, &state.q, &settings)?;
-    let rows = mode_rows(&ridge.model, &state.q, &modes);
+    let (state, solves, seconds, modes, rows) = a.threads.run(|| -> Result<_, CliError> {
+        let (state, solves) = equilibrium(&mut ridge, load, a.delta, load_settings, show)?;
+        let seconds = t0.elapsed().as_secs_f64();
+        if show {
+            eprintln!("  C_P = {:.4e}, Δ = {:.5e} ({solves} solves, {seconds:.1} s); {} lowest modes …", state.load, state.delta, settings.count);
+        }
+        let modes = lowest_modes(&ridge.model, &state.q, &settings)?;
+        let rows = mode_rows(&ridge.model, &state.q, &modes);
+        Ok((state, solves, seconds, modes, rows))
+    })??;
     let summary = ModesSummary::new(&ridge, &state, &modes, &settings, rows.iter().map(|r| r.0.clone()).collect(), (solves, seconds));
     let json = serde_json::to_value(&summary).unwrap_or_default();
     // modes.vtu: the state, and per mode its normal displacement and 3-D displacement.
-    let mut vtu = super::mesh_cmd::sheet_vtu(&ridge.model.sheet(), &ridge.model.sheet().positions(&state.q), &json);
+    let mut vtu = crate::io::state::sheet_vtu(ridge.model.sheet(), &ridge.model.sheet().positions(&state.q), &json);
     for (j, (_, shape)) in rows.iter().enumerate() {
         vtu.point_data.push(DataArray { name: format!("mode_{}", j + 1), components: 1, values: shape.normal.clone() });
         let values = shape.displacement.iter().flatten().copied().collect();

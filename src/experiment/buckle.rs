@@ -167,8 +167,7 @@ pub fn set_load(ridge: &mut Ridge, load: f64) {
 
 fn profile_of(ridge: &mut Ridge, step: &LoadStep) -> RidgeProfile {
     set_load(ridge, step.load);
-    let x = ridge.model.sheet().positions(&step.q);
-    ridge_profile(ridge, &step.q, &x)
+    ridge_profile(ridge, &step.q)
 }
 
 /// Run the load path of `ridge` from `start` to the first buckled state, then solve for the

@@ -130,8 +130,7 @@ pub fn collapse(
         let threshold_scaled_delta = path.threshold.map(|k| path.steps[k].delta / l23);
         for &s in scaled {
             let step = run.at_delta(&path, s * l23, 1e-4)?;
-            let x = run.ridge.model.sheet().positions(&step.q);
-            let profile = ridge_profile(run.ridge, &step.q, &x);
+            let profile = ridge_profile(run.ridge, &step.q);
             let mut points: Vec<(f64, f64)> = profile
                 .bisector_v
                 .iter()

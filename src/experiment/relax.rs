@@ -82,7 +82,7 @@ impl RelaxSummary {
         let x = ridge.model.sheet().positions(&m.q);
         let obs = crate::observe::ridge_observables(ridge, &x);
         let c = ridge.config;
-        let profile = crate::observe::ridge_profile(ridge, &m.q, &x);
+        let profile = crate::observe::ridge_profile(ridge, &m.q);
         let (mid_strain, mid_curvature) = profile.near_midpoint();
         RelaxSummary {
             ridgesim_version: crate::VERSION.to_string(),
