@@ -195,6 +195,13 @@ pub fn tip_centres(ridge: &Ridge) -> [crate::vec3::Vec3; 2] {
     [ridge.geometry.vertex_line(-1).0, ridge.geometry.vertex_line(1).0]
 }
 
+/// Δ, the inward displacement of *each* vertex (docs/model.md §6): half the approach of the two
+/// vertices, Δ = (d₀ − d)/2, as the paper defines it (the full approach d₀ − d would make Γ four
+/// times smaller than the paper's).
+pub fn approach(d0: f64, d: f64) -> f64 {
+    0.5 * (d0 - d)
+}
+
 fn vertex_distance(ridge: &Ridge, q: &[f64]) -> f64 {
     let x = ridge.model.sheet().positions(q);
     let [a, b] = ridge.mesh.vertex_nodes;
@@ -372,7 +379,7 @@ impl LoadRun<'_> {
                 Continued::Equilibrium(s) => s,
                 Continued::Departed(_) => self.equilibrium(load, &lo.q)?,
             };
-            step.delta = d0 - vertex_distance(self.ridge, &step.q);
+            step.delta = approach(d0, vertex_distance(self.ridge, &step.q));
             let f = step.delta - target;
             if f.abs() <= tolerance * target {
                 return Ok(step);
@@ -442,7 +449,7 @@ impl LoadRun<'_> {
         let mut buckled = false;
         for _ in 0..self.load.max_steps.max(1) {
             let mut step = self.equilibrium(load, &last.q)?;
-            step.delta = d0 - vertex_distance(self.ridge, &step.q);
+            step.delta = approach(d0, vertex_distance(self.ridge, &step.q));
             buckled |= last.load > 0.0 && collapsed(&last, step.ridge_strain);
             step.buckled = buckled;
             (self.on_step)(&step);
@@ -488,7 +495,7 @@ impl LoadRun<'_> {
             let beyond: Option<(f64, Option<LoadStep>, Vec<f64>)> = match self.continue_branch(load, &last.q)? {
                 Continued::Departed(q) => Some((load, None, q)),
                 Continued::Equilibrium(mut step) => {
-                    step.delta = d0 - vertex_distance(self.ridge, &step.q);
+                    step.delta = approach(d0, vertex_distance(self.ridge, &step.q));
                     step.buckled = collapsed(&last, step.ridge_strain) && !steps.is_empty();
                     // A big jump in Δ on a pre-buckled step: take a smaller step instead.
                     let jump = steps.len() >= 2 && !step.buckled && {
@@ -525,7 +532,7 @@ impl LoadRun<'_> {
                 match self.continue_branch(mid_load, &lo.q)? {
                     Continued::Departed(q) => (hi_load, hi_step, hi_q) = (mid_load, None, q),
                     Continued::Equilibrium(mut mid) => {
-                        mid.delta = d0 - vertex_distance(self.ridge, &mid.q);
+                        mid.delta = approach(d0, vertex_distance(self.ridge, &mid.q));
                         mid.buckled = collapsed(&lo, mid.ridge_strain);
                         if mid.buckled {
                             hi_q = mid.q.clone();
@@ -543,7 +550,7 @@ impl LoadRun<'_> {
                 Some(s) => s,
                 None => self.equilibrium(hi_load, &hi_q)?,
             };
-            hi.delta = d0 - vertex_distance(self.ridge, &hi.q);
+            hi.delta = approach(d0, vertex_distance(self.ridge, &hi.q));
             hi.buckled = collapsed(&lo, hi.ridge_strain);
             steps.sort_by(|a, b| a.load.total_cmp(&b.load));
             if !hi.buckled {

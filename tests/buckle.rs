@@ -7,7 +7,7 @@ use std::process::Command;
 fn the_ridge_buckles_like_the_paper_says() {
     let out = std::env::temp_dir().join(format!("ridgesim-buckle-{}", std::process::id()));
     let r = Command::new(env!("CARGO_BIN_EXE_ridgesim"))
-        .args(["buckle", "--lambda", "1.25e-3", "--resolution", "1", "--at-delta", "1e-3,4e-3", "--json", "--out", out.to_str().unwrap()])
+        .args(["buckle", "--lambda", "1.25e-3", "--resolution", "1", "--at-delta", "5e-4,2e-3", "--json", "--out", out.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
@@ -33,7 +33,7 @@ fn the_ridge_buckles_like_the_paper_says() {
     assert!(rows.iter().filter(|r| r[8] == "false").all(|r| r[6] == "true"), "pre-buckled states are certified");
     // Δ_c positive and of the paper's order (Δ ~ λ^{2/3}); the quadratic fit exists.
     let dc = get(&["threshold", "delta"]);
-    assert!(dc > 0.0 && dc < 0.05);
+    assert!(dc > 0.0 && dc < 0.025);
     assert!(get(&["gamma"]) > 0.0);
     // E(Δ) is well fitted by the quadratic form (rms residual below 1% of E₀).
     assert!(get(&["fit_rms_relative"]) < 1e-2, "fit residual {}", get(&["fit_rms_relative"]));
@@ -42,7 +42,7 @@ fn the_ridge_buckles_like_the_paper_says() {
     let controlled = j["at_delta"].as_array().unwrap();
     assert_eq!(controlled.len(), 2);
     let mut previous_load = 0.0;
-    for (c, target) in controlled.iter().zip([1e-3, 4e-3]) {
+    for (c, target) in controlled.iter().zip([5e-4, 2e-3]) {
         let f = |k: &str| c[k].as_f64().unwrap();
         assert!((f("delta") - target).abs() <= 1e-4 * target, "Δ = {} for target {target}", f("delta"));
         assert!(f("load") > previous_load && f("load") < get(&["threshold", "load"]));

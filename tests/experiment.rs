@@ -31,7 +31,7 @@ fn spread_is_zero_for_identical_curves_and_the_relative_gap_otherwise() {
 fn collapse_command_writes_profiles_and_spreads() {
     let out = std::env::temp_dir().join(format!("ridgesim-collapse-{}", std::process::id()));
     let r = Command::new(env!("CARGO_BIN_EXE_ridgesim"))
-        .args(["collapse", "--resolution", "1", "--lambdas", "1.25e-3,5e-4", "--scaled", "0.25", "--json", "--out", out.to_str().unwrap()])
+        .args(["collapse", "--resolution", "1", "--lambdas", "1.25e-3,5e-4", "--scaled", "0.125", "--json", "--out", out.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
@@ -41,7 +41,7 @@ fn collapse_command_writes_profiles_and_spreads() {
     for s in states {
         let l = s["lambda"].as_f64().unwrap();
         let scaled = s["delta"].as_f64().unwrap() * l.powf(-2.0 / 3.0);
-        assert!((scaled - 0.25).abs() < 1e-3, "Δλ^(-2/3) = {scaled}");
+        assert!((scaled - 0.125).abs() < 1e-3, "Δλ^(-2/3) = {scaled}");
     }
     // Rescaled profiles of λ 2.5× apart agree to within 25% on the coarsest mesh (≈ 12% measured).
     let spread = j["spreads"][0]["max_relative_spread"].as_f64().unwrap();

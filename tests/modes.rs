@@ -218,7 +218,7 @@ fn tmp(name: &str) -> std::path::PathBuf {
 fn modes_command_writes_eigenvalues_shapes_and_vtu() {
     let out = tmp("modes");
     let o = out.to_str().unwrap();
-    let r = ridgesim(&["modes", "--lambda", "2e-3", "--resolution", "1", "--delta", "3e-3", "--count", "4", "--json", "--out", o]);
+    let r = ridgesim(&["modes", "--lambda", "2e-3", "--resolution", "1", "--delta", "1.5e-3", "--count", "4", "--json", "--out", o]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     let stdout: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
@@ -230,7 +230,7 @@ fn modes_command_writes_eigenvalues_shapes_and_vtu() {
     let e: Vec<f64> = s["eigenvalues"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     assert_eq!(e.len(), 4);
     assert!(e.is_sorted() && e[0] > 0.0, "{e:?}");
-    assert!((s["delta"].as_f64().unwrap() - 3e-3).abs() <= 1e-4 * 3e-3 + 1e-12, "Δ = {}", s["delta"]);
+    assert!((s["delta"].as_f64().unwrap() - 1.5e-3).abs() <= 1e-4 * 1.5e-3 + 1e-12, "Δ = {}", s["delta"]);
     assert!(s["load"].as_f64().unwrap() > 0.0);
     assert_eq!(s["negative_eigenvalues"], 0);
     assert_eq!(s["stable"], true);
@@ -306,7 +306,7 @@ fn buckle_records_eigenvalue_columns() {
 fn load_run_gives_the_equilibrium_at_a_load_and_at_a_delta() {
     // The `modes` equilibria through `LoadRun` (λ = 2e-3, coarsest mesh). Before `modes` used
     // `LoadRun`, its own bisection put Δ = 3e-3 at C_P = 1.1563818686901924e-12, where raising
-    // C_P geometrically by 1.5 gave Δ = 0.0029998567710332047.
+    // C_P geometrically by 1.5 gave d₀ − d = 0.0029998567710332047 (Δ per vertex is half of it).
     let mut ridge = RidgeConfig { lambda: 2e-3, resolution: 1, ..Default::default() }.build().unwrap();
     let start = ridge.rest_guess();
     let mut quiet = |_: &LoadStep| {};
@@ -316,7 +316,7 @@ fn load_run_gives_the_equilibrium_at_a_load_and_at_a_delta() {
     assert_eq!((rest.load, rest.delta, rest.buckled), (0.0, 0.0, false));
     let at = run.at_load(1.1563818686901924e-12, &start).unwrap();
     assert!(at.stable && !at.buckled);
-    assert!(rel(at.delta, 0.0029998567710332047) < 1e-6, "Δ = {}", at.delta);
+    assert!(rel(at.delta, 0.0029998567710332047 / 2.0) < 1e-6, "Δ = {}", at.delta);
     // Displacement control lands on the same state: Δ to its tolerance, the same load.
     let d = run.to_delta(at.delta, 1e-6, &start).unwrap();
     assert!(rel(d.delta, at.delta) <= 1e-6, "Δ = {} for {}", d.delta, at.delta);
@@ -326,7 +326,7 @@ fn load_run_gives_the_equilibrium_at_a_load_and_at_a_delta() {
     match run.to_delta(0.05, 1e-4, &start) {
         Err(e @ LoadError::PastThreshold { .. }) => {
             let LoadError::PastThreshold { delta_c, load_c, .. } = e else { unreachable!() };
-            assert!(delta_c > 5e-3 && delta_c < 0.05 && load_c > at.load, "Δ_c = {delta_c}, C_P = {load_c:e}");
+            assert!(delta_c > 2.5e-3 && delta_c < 0.05 && load_c > at.load, "Δ_c = {delta_c}, C_P = {load_c:e}");
             assert_eq!(e.class(), ErrorClass::Input);
             assert!(e.to_string().contains("Δ_c"), "{e}");
         }

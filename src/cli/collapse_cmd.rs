@@ -19,8 +19,8 @@ pub struct CollapseArgs {
     #[arg(long, value_delimiter = ',', default_value = "1.25e-3,5e-4,2.5e-4", allow_hyphen_values = true)]
     pub lambdas: Vec<f64>,
     /// Rescaled loads Δ·λ^{−2/3} at which the profiles are compared (comma separated, no
-    /// repeats, each below every λ's threshold Δ_c·λ^{−2/3}, ≈ 0.5–0.65 on the default mesh).
-    #[arg(long, value_delimiter = ',', default_value = "0.25,0.45", allow_hyphen_values = true)]
+    /// repeats, each below every λ's threshold Δ_c·λ^{−2/3}, ≈ 0.26–0.32 on the default mesh; Δ per vertex).
+    #[arg(long, value_delimiter = ',', default_value = "0.125,0.225", allow_hyphen_values = true)]
     pub scaled: Vec<f64>,
     /// The spread is measured on v·λ^{−1/3} ∈ [v_min, v_max]; below ~0.5 the mesh's midpoint
     /// dimple (docs/model.md §3) depresses C_⊥ (its spread at v = 0 is reported separately).
