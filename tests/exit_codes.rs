@@ -40,6 +40,7 @@ fn bad_input_exits_2_before_any_computation_naming_the_option() {
         (vec!["relax", "--time-limit", "-1"], "time-limit"),
         (vec!["relax", "--flanks", "medium"], "flanks"),
         (vec!["buckle", "--seed", "3"], "seed"),
+        (vec!["buckle", "--start", "both"], "start"),
         (vec!["buckle", "--growth", "1"], "growth"),
         (vec!["buckle", "--threshold-tolerance", "2"], "threshold-tolerance"),
         (vec!["buckle", "--imperfection", "-1"], "imperfection"),

@@ -4,6 +4,7 @@ use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_
 use crate::experiment::buckle::{BuckleSummary, Buckling, buckle, path_csv, set_load};
 use crate::load::{LoadSettings, LoadStep};
 use crate::solve::SolveSettings;
+use crate::solve::relax::Start;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -33,6 +34,10 @@ pub struct BuckleArgs {
     /// Seed of the imperfection (needs --imperfection; default 1).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Resting branch the path starts from: outward (the rest state of docs/model.md §5, the
+    /// default) or sharp (the plain sharp fold: the inward branch for λ ≲ 4e-3).
+    #[arg(long, value_enum, default_value_t = Start::Outward)]
+    pub start: Start,
     /// Print every Newton iteration of every equilibrium on stderr.
     #[arg(long)]
     pub trace: bool,
@@ -59,6 +64,9 @@ impl BuckleArgs {
         crate::error::in_range("threshold-tolerance", self.threshold_tolerance, 1e-8, 0.5)?;
         crate::error::in_range("imperfection", self.imperfection, 0.0, 0.1)?;
         requires(self.seed.is_some() && self.imperfection == 0.0, "seed", "--imperfection")?;
+        if self.start == Start::Both {
+            return Err(input("start", "a load path starts from one branch: outward or sharp"));
+        }
         crate::error::list("at-delta", &self.at_delta, |d| crate::error::in_range("at-delta", d, 1e-12, 1.0))?;
         Ok(LoadSettings {
             growth: self.growth,
@@ -78,7 +86,10 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     super::check_output_dir(&a.out)?;
     let mut ridge = config.build()?;
     // LoadRun adds the seeded imperfection of `load` to the start itself.
-    let start = ridge.rest_guess();
+    let start = match a.start {
+        Start::Sharp => vec![0.0; ridge.model.n_dofs()],
+        _ => ridge.rest_guess(),
+    };
     let bar = if super::show_progress(a.quiet, a.json) { indicatif::ProgressBar::new_spinner() } else { indicatif::ProgressBar::hidden() };
     let mut on_step = |s: &LoadStep| {
         let e = s.energies.bending + s.energies.stretching;
@@ -86,7 +97,8 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         bar.tick();
     };
     let solve = SolveSettings { progress: a.trace, threads: a.threads.count(), ..Default::default() };
-    let b = a.threads.run(|| buckle(&mut ridge, &start, solve, load, &a.at_delta, &mut on_step))??;
+    let mut b = a.threads.run(|| buckle(&mut ridge, &start, solve, load, &a.at_delta, &mut on_step))??;
+    b.summary.start = Some(a.start);
     bar.finish_and_clear();
     write_file(&a.out.join("path.csv"), &path_csv(&b.path, load.modes))?;
     write_states(&a, &mut ridge, &b)?;

@@ -96,6 +96,8 @@ pub struct BuckleSummary {
     pub config: RidgeConfig,
     /// The load-path settings.
     pub load_settings: LoadSettings,
+    /// The resting branch the path started from (None: a caller's own start state).
+    pub start: Option<crate::solve::relax::Start>,
     /// Mesh nodes.
     pub nodes: usize,
     /// The resting state.
@@ -202,6 +204,7 @@ pub fn buckle(
         ridgesim_version: crate::VERSION.to_string(),
         config,
         load_settings: load,
+        start: None,
         nodes: ridge.model.sheet().n_nodes(),
         rest: RestSummary {
             energy: e_rest,
