@@ -24,6 +24,7 @@ fn bad_input_exits_2_before_any_computation_naming_the_option() {
     let out = tmp("bad");
     let o = out.to_str().unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["theory", "--radius", "-1", "--thickness", "0.1"], "radius"),
         (vec!["relax", "--tolerance", "1e300"], "tolerance"),
         (vec!["relax", "--tolerance", "0"], "tolerance"),
         (vec!["relax", "--max-iterations", "-5"], "max-iterations"),
@@ -52,9 +53,15 @@ fn bad_input_exits_2_before_any_computation_naming_the_option() {
         (vec!["collapse", "--scaled", "0.2,-0.1"], "scaled"),
         (vec!["collapse", "--v-max", "0.1"], "v-max"),
         (vec!["collapse", "--threads", "0"], "threads"),
+        (vec!["theory"], "lambda"),
+        (vec!["theory", "--lambda", "0"], "lambda"),
+        (vec!["theory", "--radius", "1", "--thickness", "2"], "thickness"),
+        (vec!["theory", "--lambda", "1e-3", "--nu", "0.6"], "nu"),
     ];
     for (mut args, field) in cases {
-        args.extend(["--out", o]);
+        if args[0] != "theory" {
+            args.extend(["--out", o]);
+        }
         let r = ridgesim(&args);
         let err = String::from_utf8_lossy(&r.stderr);
         assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
@@ -119,4 +126,19 @@ fn reruns_are_bit_identical_and_thread_counts_agree() {
     assert_eq!(j["solver"]["settings"]["threads"], 2);
     let (a, b) = (f64::from_bits(e1), f64::from_bits(e3));
     assert!((a - b).abs() <= 1e-12 * a.abs(), "1 vs 2 threads: {a} vs {b}");
+}
+
+#[test]
+fn theory_gives_the_classical_cylinder_numbers() {
+    let r = ridgesim(&["theory", "--radius", "100", "--thickness", "1", "--json"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    // γ_cl = h/(R√(3(1−ν²))) = 0.01·√(3/8) at ν = 1/3.
+    let g = j["classical_strain"].as_f64().unwrap();
+    assert!((g - 0.01 * (3.0f64 / 8.0).sqrt()).abs() < 1e-15, "{g}");
+    let r = ridgesim(&["theory", "--lambda", "1e-3", "--json"]);
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    // The ridge's cylinder: R = λ^{1/3}/0.5 = 0.2, h = √(32/3)·1e-3; γ_cl = 0.01 exactly.
+    assert!((j["classical_strain"].as_f64().unwrap() - 0.01).abs() < 1e-14);
+    assert!((j["ridge"]["shortest_wavelength"].as_f64().unwrap() - 2.0 * std::f64::consts::PI * 1e-2).abs() < 1e-12);
 }

@@ -9,6 +9,7 @@ mod energy_cmd;
 mod mesh_cmd;
 mod modes_cmd;
 mod relax_cmd;
+mod theory_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -48,6 +49,9 @@ pub enum Command {
     /// Experiment: bisector curvature profiles of several λ at equal Δ·λ^(-2/3), rescaled, and
     /// the spread of their collapse (docs/model.md §7).
     Collapse(collapse_cmd::CollapseArgs),
+    /// The cylinder theory of docs/model.md §8 as numbers: classical stress and strain,
+    /// wavelengths, mode-stiffness estimates, the second-curvature correction.
+    Theory(theory_cmd::TheoryArgs),
     /// Benchmarks: assembly (1 and 2 threads side by side), or with --solvers Newton vs CG / L-BFGS,
     /// or with --modes shift-invert normal modes vs LOBPCG.
     Bench(bench::BenchArgs),
@@ -82,6 +86,7 @@ pub fn main() -> ExitCode {
         Command::Modes(a) => modes_cmd::run(a),
         Command::Collapse(a) => collapse_cmd::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Theory(a) => theory_cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
