@@ -39,6 +39,10 @@ pub struct LoadSettings {
     /// left the branch, i.e. the load is past the threshold: during bisection it is stopped
     /// there, and only the final first-buckled state is relaxed to the end.
     pub branch_iterations: usize,
+    /// The energy the first load is a fraction of (None: the resting energy). A shell's resting
+    /// energy is zero, so its path takes the scale of the ridge it was made from.
+    #[serde(default)]
+    pub energy_scale: Option<f64>,
 }
 
 impl Default for LoadSettings {
@@ -54,6 +58,7 @@ impl Default for LoadSettings {
             seed: 1,
             modes: 0,
             branch_iterations: 15,
+            energy_scale: None,
         }
     }
 }
@@ -427,11 +432,11 @@ impl LoadRun<'_> {
     }
 
     /// The first load of the path: the tip potential at rest holds
-    /// `first_potential_fraction` of the resting energy.
+    /// `first_potential_fraction` of the resting energy (or of `energy_scale`).
     fn first_load(&mut self, rest: &LoadStep) -> f64 {
         self.set_load(1.0);
         let unit = self.ridge.model.energies(&rest.q).potential;
-        self.load.first_potential_fraction * rest.energies.total / unit
+        self.load.first_potential_fraction * self.load.energy_scale.unwrap_or(rest.energies.total) / unit
     }
 
     /// The certified equilibrium at load `c_p` ≥ 0: relax at rest from `q_start` (plus the

@@ -59,3 +59,26 @@ fn the_ridge_buckles_like_the_paper_says() {
         assert!(out.join(f).exists(), "missing {f}");
     }
 }
+
+#[test]
+fn a_shell_rests_at_zero_energy_and_needs_more_work_to_buckle_than_its_ridge() {
+    // λ = 1.25e-3 on the coarsest mesh: the shell made from the relaxed ridge (docs/model.md §4).
+    let run = |extra: &[&str], name: &str| -> serde_json::Value {
+        let out = std::env::temp_dir().join(format!("ridgesim-shell-{}-{name}", std::process::id()));
+        let mut args = vec!["buckle", "--lambda", "1.25e-3", "--resolution", "1", "--json", "--quiet", "--out", out.to_str().unwrap()];
+        args.extend(extra);
+        let r = Command::new(env!("CARGO_BIN_EXE_ridgesim")).args(&args).output().unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        serde_json::from_slice(&r.stdout).unwrap()
+    };
+    let shell = run(&["--shell"], "shell");
+    let ridge = run(&[], "ridge");
+    assert_eq!(shell["shell"], true);
+    assert!(shell["rest"]["energy"].as_f64().unwrap().abs() < 1e-9, "shell rest energy {}", shell["rest"]["energy"]);
+    assert!(shell["energy_ratio"].is_null(), "no E_c/E₀ for a shell");
+    let (ws, wr) = (shell["work"].as_f64().unwrap(), ridge["work"].as_f64().unwrap());
+    assert!(ws > wr, "shell work {ws} vs ridge {wr} (paper: shells need more work)");
+    // Nearly the same total ε/(hC) on the ridge-line at threshold (paper §4.4.3): within 15%.
+    let (rs, rr) = (shell["threshold"]["max_ratio"].as_f64().unwrap(), ridge["threshold"]["max_ratio"].as_f64().unwrap());
+    assert!((rs / rr - 1.0).abs() < 0.15, "max ratio shell {rs} vs ridge {rr}");
+}

@@ -38,6 +38,10 @@ pub struct BuckleArgs {
     /// default) or sharp (the plain sharp fold: the inward branch for λ ≲ 4e-3).
     #[arg(long, value_enum, default_value_t = Start::Outward)]
     pub start: Start,
+    /// A shell: the relaxed resting ridge (same λ, angle, flanks, mesh) becomes the stress-free
+    /// reference state, which is then loaded like the ridge.
+    #[arg(long)]
+    pub shell: bool,
     /// Print every Newton iteration of every equilibrium on stderr.
     #[arg(long)]
     pub trace: bool,
@@ -86,9 +90,20 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     super::check_output_dir(&a.out)?;
     let mut ridge = config.build()?;
     // LoadRun adds the seeded imperfection of `load` to the start itself.
-    let start = match a.start {
-        Start::Sharp => vec![0.0; ridge.model.n_dofs()],
-        _ => ridge.rest_guess(),
+    let (start, load) = if a.shell {
+        let relaxation = crate::solve::relax::Relaxation {
+            start: a.start,
+            settings: SolveSettings { threads: a.threads.count(), ..Default::default() },
+            ..Default::default()
+        };
+        let (q, scale) = a.threads.run(|| crate::experiment::buckle::make_shell(&mut ridge, &relaxation))??;
+        (q, LoadSettings { energy_scale: Some(scale), ..load })
+    } else {
+        let q = match a.start {
+            Start::Sharp => vec![0.0; ridge.model.n_dofs()],
+            _ => ridge.rest_guess(),
+        };
+        (q, load)
     };
     let bar = if super::show_progress(a.quiet, a.json) { indicatif::ProgressBar::new_spinner() } else { indicatif::ProgressBar::hidden() };
     let mut on_step = |s: &LoadStep| {
@@ -141,7 +156,7 @@ fn print_buckle(s: &BuckleSummary, out: &std::path::Path) {
         s.steps,
         s.seconds
     );
-    println!("  rest:      E₀ = {:.6}", s.rest.energy);
+    println!("  rest:      E₀ = {:.6}{}", s.rest.energy, if s.shell { " (shell: the relaxed ridge is its reference state)" } else { "" });
     let num = |x: Option<f64>, p: usize| x.map_or("—".to_string(), |v| format!("{v:.p$}"));
     if let (Some(th), Some(bk)) = (&s.threshold, &s.buckled_state) {
         println!(
@@ -160,11 +175,16 @@ fn print_buckle(s: &BuckleSummary, out: &std::path::Path) {
             num(s.buckle_position, 3)
         );
     }
+    if let Some(w) = s.work {
+        println!("  work to the threshold E_c − E₀ = {w:.6}");
+    }
     if let Some(f) = s.fit {
-        println!("  fit E = E₀ + ½Γ(Δ−Δ₀)², E₀ free:  Γ = {:.4e}, Δ₀ = {:.4e}, E₀ = {:.6}, rms {:.2e} E₀", f.gamma, f.delta0, f.e0, f.rms / s.rest.energy);
+        let scale = s.load_settings.energy_scale.unwrap_or(s.rest.energy);
+        println!("  fit E = E₀ + ½Γ(Δ−Δ₀)², E₀ free:  Γ = {:.4e}, Δ₀ = {:.4e}, E₀ = {:.6}, rms {:.2e} of the resting ridge's energy", f.gamma, f.delta0, f.e0, f.rms / scale);
     }
     if let Some(f) = s.fit_fixed_e0 {
-        println!("  fit with E₀ = resting energy:     Γ = {:.4e}, Δ₀ = {:.4e}, rms {:.2e} E₀", f.gamma, f.delta0, f.rms / s.rest.energy);
+        let scale = s.load_settings.energy_scale.unwrap_or(s.rest.energy);
+        println!("  fit with E₀ = resting energy:     Γ = {:.4e}, Δ₀ = {:.4e}, rms {:.2e} of the resting ridge's energy", f.gamma, f.delta0, f.rms / scale);
     }
     for d in &s.at_delta {
         println!(

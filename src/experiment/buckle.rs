@@ -98,6 +98,13 @@ pub struct BuckleSummary {
     pub load_settings: LoadSettings,
     /// The resting branch the path started from (None: a caller's own start state).
     pub start: Option<crate::solve::relax::Start>,
+    /// A shell: the relaxed resting ridge made the stress-free reference state (metric and
+    /// curvature), then loaded like the ridge (docs/model.md §4, paper §4.4.3).
+    #[serde(default)]
+    pub shell: bool,
+    /// E_c − E₀, the work done on the sheet up to the threshold, κ.
+    #[serde(default)]
+    pub work: Option<f64>,
     /// Mesh nodes.
     pub nodes: usize,
     /// The resting state.
@@ -123,7 +130,7 @@ pub struct BuckleSummary {
     pub delta0: Option<f64>,
     /// E₀ of the free fit.
     pub fit_e0: Option<f64>,
-    /// rms residual of the free fit / E₀ (resting energy).
+    /// rms residual of the free fit / E₀ (resting energy; for a shell, the ridge's).
     pub fit_rms_relative: Option<f64>,
     /// The free fit in full.
     pub fit: Option<QuadraticFit>,
@@ -205,6 +212,8 @@ pub fn buckle(
         config,
         load_settings: load,
         start: None,
+        shell: ridge.model.reference.is_some(),
+        work: None,
         nodes: ridge.model.sheet().n_nodes(),
         rest: RestSummary {
             energy: e_rest,
@@ -250,7 +259,9 @@ pub fn buckle(
             energies: bk.energies,
             ridge_strain_mid: bk.ridge_strain,
         });
-        summary.energy_ratio = finite(e_c / e_rest);
+        // A shell rests at zero energy: the ratio is meaningless there, the work is not.
+        summary.energy_ratio = if summary.shell { None } else { finite(e_c / e_rest) };
+        summary.work = finite(e_c - e_rest);
         summary.buckle_position = finite(bk_profile.buckle_position());
         // E(Δ) over the rest state and the pre-buckled path up to the threshold.
         let pre: Vec<&LoadStep> = std::iter::once(&path.rest).chain(path.steps[..=ti].iter().filter(|s| !s.buckled)).collect();
@@ -259,7 +270,7 @@ pub fn buckle(
         summary.fit_fixed_e0 = quadratic_fit_fixed_e0(&d[1..], &e[1..], e_rest);
         if let Some(f) = summary.fit {
             (summary.gamma, summary.delta0, summary.fit_e0) = (Some(f.gamma), Some(f.delta0), Some(f.e0));
-            summary.fit_rms_relative = finite(f.rms / e_rest);
+            summary.fit_rms_relative = finite(f.rms / load.energy_scale.unwrap_or(e_rest));
         }
         states.push(NamedState { name: "threshold".into(), step: th.clone(), profile: th_profile });
         states.push(NamedState { name: "buckled".into(), step: bk.clone(), profile: bk_profile });
@@ -283,6 +294,20 @@ pub fn buckle(
     }
     summary.seconds = t0.elapsed().as_secs_f64();
     Ok(Buckling { path, at_delta: controlled, summary, states })
+}
+
+/// Make `ridge` a shell (docs/model.md §4): relax it with `relaxation`, then take that resting
+/// state as the stress-free reference (metric and curvature), so its energy there is zero.
+/// Returns the resting state (the shell's start) and the ridge's resting energy, the energy
+/// scale of the shell's load path ([`LoadSettings::energy_scale`]).
+pub fn make_shell(ridge: &mut Ridge, relaxation: &crate::solve::relax::Relaxation) -> Result<(Vec<f64>, f64), crate::Error> {
+    let rest = relaxation.run(ridge)?;
+    if !rest.is_result() {
+        return Err(crate::Error::Failed("the resting ridge that the shell is made from is not a certified minimum".into()));
+    }
+    let x = ridge.model.sheet().positions(&rest.q);
+    ridge.model.reference = Some(crate::energy::Reference::from_configuration(ridge.model.sheet(), &x));
+    Ok((rest.q, rest.energies.total))
 }
 
 /// The load path as CSV, one row per equilibrium (the rest state first); `modes` columns
