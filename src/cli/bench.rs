@@ -38,6 +38,11 @@ pub struct BenchArgs {
     /// Eigenproblem with --modes: plain or mass.
     #[arg(long, default_value = "plain")]
     pub metric: String,
+    /// Instead of assembly: the Newton factorisation of the projected Hessian at the start guess,
+    /// symbolic analysis + numeric LDLᵀ, with faer's AMD ordering and with the mesh's nested
+    /// dissection, side by side (alternating, --repeat times each, median).
+    #[arg(long, conflicts_with_all = ["solvers", "modes"])]
+    pub factor: bool,
 }
 
 fn best<F: FnMut()>(repeat: usize, mut f: F) -> f64 {
@@ -56,6 +61,9 @@ pub fn run(a: BenchArgs) -> Result<(), CliError> {
     }
     if a.modes {
         return modes(&a);
+    }
+    if a.factor {
+        return factor(&a);
     }
     let config = a.ridge.config()?;
     let t0 = Instant::now();
@@ -275,6 +283,84 @@ fn modes(a: &BenchArgs) -> Result<(), CliError> {
         println!("     k   shift-invert        LOBPCG at stop");
         for (j, (l, b)) in si.eigenvalues.iter().zip(&lob.eigenvalues).enumerate() {
             println!("  {:>4}   {l:<18.10e}  {b:<18.10e}", j + 1);
+        }
+    }
+    Ok(())
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+}
+
+/// AMD against nested dissection for Newton's LDLᵀ (issue 10).
+fn factor(a: &BenchArgs) -> Result<(), CliError> {
+    use crate::solve::ldlt::SparseLdlt;
+    use crate::solve::ordering::nested_dissection;
+    let config = a.ridge.config()?;
+    let ridge = config.build()?;
+    let model = &ridge.model;
+    let q = ridge.rest_guess();
+    let mut g = vec![0.0; model.n_dofs()];
+    let mut h = vec![0.0; model.pattern().nnz()];
+    model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Projected);
+    let scale = crate::solve::newton::diagonal_scale(model, &h);
+    let fail = |e: crate::solve::ldlt::LdltError| CliError::Failed(e.to_string());
+    let mut rows = Vec::new();
+    for &threads in &a.threads {
+        let par = if threads > 1 { faer::Par::rayon(threads) } else { faer::Par::Seq };
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| CliError::Failed(e.to_string()))?;
+        let mut t_analyse = [Vec::new(), Vec::new()];
+        let mut t_factor = [Vec::new(), Vec::new()];
+        let mut fill = [0usize; 2];
+        pool.install(|| -> Result<(), CliError> {
+            for _ in 0..a.repeat.max(1) {
+                for (k, nd) in [false, true].into_iter().enumerate() {
+                    let t = Instant::now();
+                    let order = nd.then(|| nested_dissection(model));
+                    let mut ldlt = SparseLdlt::analyse_ordered(model.pattern().symbolic_ref(), order.as_deref()).map_err(fail)?;
+                    t_analyse[k].push(t.elapsed().as_secs_f64());
+                    let t = Instant::now();
+                    ldlt.factorize(model.pattern().matrix_ref(&h), 1e-8 * scale, par).map_err(fail)?;
+                    t_factor[k].push(t.elapsed().as_secs_f64());
+                    fill[k] = ldlt.factor_nnz();
+                }
+            }
+            Ok(())
+        })?;
+        let [aa, an] = t_analyse.map(median);
+        let [fa, fnd] = t_factor.map(median);
+        rows.push(serde_json::json!({"threads": threads,
+            "amd": {"analyse_s": aa, "factor_s": fa, "factor_nnz": fill[0]},
+            "nested_dissection": {"analyse_s": an, "factor_s": fnd, "factor_nnz": fill[1]}}));
+    }
+    let summary = serde_json::json!({"ridgesim_version": super::VERSION, "config": config, "nodes": model.sheet().n_nodes(),
+        "dofs": model.n_dofs(), "hessian_nnz": model.pattern().nnz(), "repeat": a.repeat, "timings": rows});
+    if a.json {
+        print_json(&summary);
+    } else {
+        println!(
+            "ridgesim {} bench --factor: λ = {:e}, resolution {}: {} nodes, {} dofs, Hessian nnz {} (median of {})",
+            super::VERSION,
+            config.lambda,
+            config.resolution,
+            model.sheet().n_nodes(),
+            model.n_dofs(),
+            model.pattern().nnz(),
+            a.repeat
+        );
+        println!("  threads   ordering            analyse      factorise    nnz(L)");
+        for r in &rows {
+            for (name, key) in [("AMD", "amd"), ("nested dissection", "nested_dissection")] {
+                println!(
+                    "  {:>7}   {:<18}  {:>8.3} s   {:>8.3} s   {}",
+                    r["threads"],
+                    name,
+                    r[key]["analyse_s"].as_f64().unwrap_or(0.0),
+                    r[key]["factor_s"].as_f64().unwrap_or(0.0),
+                    r[key]["factor_nnz"]
+                );
+            }
         }
     }
     Ok(())

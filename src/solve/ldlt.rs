@@ -297,6 +297,11 @@ impl SparseLdlt {
         LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(Conj::No, rhs, par, stack);
     }
 
+    /// Stored entries of the factor L (its fill, diagonal blocks included).
+    pub fn factor_nnz(&self) -> usize {
+        self.l_values.len()
+    }
+
     /// Matrix dimension.
     pub fn n(&self) -> usize {
         self.n
