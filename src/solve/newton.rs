@@ -186,7 +186,11 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
             );
         }
         if gn < settings.tolerance || at_roundoff {
-            match certify_or_escape(model, &q, e.total, &mut g, &mut h, &mut ldlt, par)? {
+            // At round-off the last factorisation was of the exact Hessian at this very q with
+            // no shift and no negative or zero pivot: that is the certificate already (the same
+            // matrix, factorised the same way), so it is not factorised a second time.
+            let certificate = if at_roundoff { Certificate::Minimum } else { certify_or_escape(model, &q, e.total, &mut g, &mut h, &mut ldlt, par)? };
+            match certificate {
                 Certificate::Minimum => {
                     return Ok(Minimized {
                         q,
