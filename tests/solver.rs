@@ -133,3 +133,20 @@ fn trust_region_newton_reaches_the_same_certified_minimum_as_line_search_newton(
         assert!(w[1].energy <= w[0].energy * (1.0 + 1e-13), "{} → {}", w[0].energy, w[1].energy);
     }
 }
+
+/// The mesh of a thicker continuation stage: the target's, the stage's own default (never finer
+/// than the target's), or one less per stage.
+#[test]
+fn stage_mesh_resolutions() {
+    use ridgesim::solve::relax::{Continuation, StageMesh};
+    assert_eq!(Continuation::STANDARD.stage_mesh, StageMesh::Target);
+    assert_eq!(StageMesh::Target.resolution(1.06e-5, 6), 6);
+    assert_eq!(StageMesh::Default.resolution(1.06e-5, 6), 4);
+    assert_eq!(StageMesh::Default.resolution(2.2e-6, 6), 5);
+    assert_eq!(StageMesh::Default.resolution(2.2e-6, 3), 3);
+    assert_eq!(StageMesh::StepDown.resolution(2.2e-6, 6), 5);
+    assert_eq!(StageMesh::StepDown.resolution(2.2e-6, 1), 1);
+    // Records written before the field existed read back as the strategy of then.
+    let old: Continuation = serde_json::from_str(r#"{"mesh_above": 2, "thickness": {"below": 8e-6, "step": 2.2}}"#).unwrap();
+    assert_eq!(old, Continuation::STANDARD);
+}

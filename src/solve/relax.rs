@@ -60,6 +60,35 @@ pub struct Continuation {
     pub mesh_above: Option<u32>,
     /// Thickness continuation (takes precedence over mesh continuation where both apply).
     pub thickness: Option<ThicknessContinuation>,
+    /// The mesh each thicker stage of the thickness continuation is relaxed on (absent in
+    /// records written before it existed: [`StageMesh::Target`], the strategy of then).
+    #[serde(default)]
+    pub stage_mesh: StageMesh,
+}
+
+/// The mesh of a thicker stage of the thickness continuation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StageMesh {
+    /// The target's resolution (graded for the stage's λ).
+    #[default]
+    Target,
+    /// The stage's own default resolution, [`crate::default_resolution`] of its λ, at most the
+    /// target's: a thicker sheet needs fewer nodes, so its factorisations are cheaper.
+    Default,
+    /// One resolution less than the next thinner stage (at least 1).
+    StepDown,
+}
+
+impl StageMesh {
+    /// The resolution of the stage at λ `lambda` above a stage of resolution `thinner`.
+    pub fn resolution(self, lambda: f64, thinner: u32) -> u32 {
+        match self {
+            StageMesh::Target => thinner,
+            StageMesh::Default => crate::default_resolution(lambda).min(thinner),
+            StageMesh::StepDown => thinner.saturating_sub(1).max(1),
+        }
+    }
 }
 
 /// Below this λ the standard relaxation starts from a relaxed thicker sheet.
@@ -69,12 +98,13 @@ pub const LAMBDA_STEP: f64 = 2.2;
 
 impl Continuation {
     /// No continuation: Newton from the start guess on the target mesh.
-    pub const NONE: Continuation = Continuation { mesh_above: None, thickness: None };
+    pub const NONE: Continuation = Continuation { mesh_above: None, thickness: None, stage_mesh: StageMesh::Target };
     /// The standard strategy: mesh continuation above resolution 2, thickness continuation
     /// below λ = 8e-6 in steps of 2.2 (so λ = 1e-6 goes 1.06e-5 → 4.84e-6 → 2.2e-6 → 1e-6).
     pub const STANDARD: Continuation = Continuation {
         mesh_above: Some(2),
         thickness: Some(ThicknessContinuation { below: LAMBDA_CONTINUATION_BELOW, step: LAMBDA_STEP }),
+        stage_mesh: StageMesh::Target,
     };
 }
 
@@ -131,7 +161,8 @@ impl Relaxation {
         let c = &ridge.config;
         let newton_like = matches!(self.method, Method::Newton | Method::Trust);
         if newton_like && let Some(t) = self.continuation.thickness.filter(|t| c.lambda < t.below) {
-            let thick = build(RidgeConfig { lambda: c.lambda * t.step, ..*c })?;
+            let lambda = c.lambda * t.step;
+            let thick = build(RidgeConfig { lambda, resolution: self.continuation.stage_mesh.resolution(lambda, c.resolution), ..*c })?;
             return self.finish_from(ridge, &thick, self.continued(&thick));
         }
         if newton_like && self.continuation.mesh_above.is_some_and(|m| c.resolution > m) {
