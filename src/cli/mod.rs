@@ -6,6 +6,7 @@ mod bench;
 mod buckle_cmd;
 mod collapse_cmd;
 mod energy_cmd;
+mod export_cmd;
 mod mesh_cmd;
 mod modes_cmd;
 mod relax_cmd;
@@ -42,6 +43,8 @@ pub enum Command {
     Mesh(mesh_cmd::MeshArgs),
     /// Evaluate each energy term of a configuration read from a .vtu file.
     Energy(energy_cmd::EnergyArgs),
+    /// Export the ridge (mesh, mirror planes, energies, a state) as a Surface Evolver datafile.
+    Export(export_cmd::ExportArgs),
     /// Lowest normal modes (Hessian eigenpairs) at an equilibrium under load: eigenvalues, mode
     /// shapes as .vtu fields, localisation and position along the ridge.
     Modes(modes_cmd::ModesArgs),
@@ -79,6 +82,7 @@ pub fn main() -> ExitCode {
         Command::Buckle(a) => buckle_cmd::run(a),
         Command::Mesh(a) => mesh_cmd::run(a),
         Command::Energy(a) => energy_cmd::run(a),
+        Command::Export(a) => export_cmd::run(a),
         Command::Modes(a) => modes_cmd::run(a),
         Command::Collapse(a) => collapse_cmd::run(a),
         Command::Bench(a) => bench::run(a),

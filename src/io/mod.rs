@@ -1,5 +1,6 @@
 //! File input/output: mesh formats, sheet states as meshes, and crash-safe file writing.
 
+pub mod evolver;
 pub mod state;
 pub mod vtu;
 
