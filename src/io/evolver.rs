@@ -37,13 +37,17 @@
 //! `star_perp_sq_mean_curvature` is a vertex-based estimate: the mean curvature at a vertex is
 //! the area gradient projected on the vertex normal divided by (twice) a third of its star's
 //! area, and the energy is Σ h² A_star/3, i.e. ∫H² with H = (k₁+k₂)/2, so the modulus 2κ gives
-//! ½κ∫(tr C)². The two agree in the continuum up to the Gaussian-curvature term
-//! −(1−ν_b)κ∫K, which ridgesim carries and Evolver does not (it integrates to a boundary term
-//! plus the turning of the sheet edges, small for the nearly developable ridge, but not zero);
-//! on the mesh they are different discretisations (per-triangle fit of the full curvature
-//! tensor vs. per-vertex mean curvature from the area gradient, with Evolver's current-area
-//! weighting), and the bending energies of the same positions differ by the percent level
-//! (measured on the relaxed ridge in BENCHMARKS.md). ν_b does not enter Evolver's energy.
+//! ½κ∫(tr C)². The two differ by the Gaussian-curvature term −(1−ν_b)κ∫det C, which
+//! ridgesim carries and Evolver does not, and they are different discretisations (per-triangle
+//! fit of the full curvature tensor vs. per-vertex mean curvature from the area gradient, with
+//! Evolver's current-area weighting). In the continuum the Gaussian term is a constant here: the sheet meets each
+//! mirror plane at right angles, so its edges are geodesics and, by Gauss–Bonnet, ∫K is fixed
+//! by the corner angles between the planes; the two functionals then have the same minimisers.
+//! On the mesh, ridgesim's ∫det C is not constant. Measured on the relaxed λ = 1e-3 ridge
+//! (default mesh, ridgesim's minimum): Evolver's `bend` 8.2407, ridgesim's bending 7.2162, its
+//! ½κ∫(tr C)² 8.0968 (1.8% below Evolver's) and ∫det C 0.881. Evolver's gradient at ridgesim's
+//! minimum is concentrated at the vertices A and B, where the cone makes the two estimates differ
+//! most. ν_b does not enter Evolver's energy.
 //!
 //! A tip load or shell reference state of the model is not exported.
 
