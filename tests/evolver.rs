@@ -48,7 +48,14 @@ fn datafile_holds_the_mesh_constraints_material_coordinates_and_form_factors() {
     let q = vec![0.0; r.model.n_dofs()];
     let text = evolver_datafile(&r, &q);
     assert!(text.contains(ridgesim::VERSION) && text.contains("\"resolution\":1"), "version and config recorded");
-    for needle in ["quantity stretch energy", "linear_elastic", "quantity bend energy", "star_perp_sq_mean_curvature", "parameter lam", "hessian_normal off"] {
+    for needle in [
+        "quantity stretch energy",
+        "linear_elastic",
+        "quantity bend energy",
+        "star_perp_sq_mean_curvature",
+        "parameter lam",
+        "hessian_normal off",
+    ] {
         assert!(text.contains(needle), "{needle}");
     }
     for k in 1..=4 {
@@ -177,7 +184,10 @@ fn evolver_stretching_of_a_uniformly_scaled_state_equals_ridgesims() {
             return;
         };
         let rel = (stretch - e.stretching).abs() / e.stretching;
-        println!("dihedral {dihedral}: stretching ridgesim {:.12e} Evolver {stretch:.12e} (rel {rel:.1e}); bending ridgesim {:.6e} Evolver {bend:.6e}", e.stretching, e.bending);
+        println!(
+            "dihedral {dihedral}: stretching ridgesim {:.12e} Evolver {stretch:.12e} (rel {rel:.1e}); bending ridgesim {:.6e} Evolver {bend:.6e}",
+            e.stretching, e.bending
+        );
         assert!(rel < 1e-6, "stretching: ridgesim {} vs Evolver {stretch}", e.stretching);
     }
 }

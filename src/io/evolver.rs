@@ -82,7 +82,8 @@ pub fn evolver_datafile(ridge: &Ridge, q: &[f64]) -> String {
         sheet.planes.len()
     );
     let _ = writeln!(f, "// Stretching: linear_elastic, modulus Yh = 1/lam^2 (after `lam := ...` set `stretch.modulus := 1/lam^2`).");
-    let _ = writeln!(f, "// Bending: star_perp_sq_mean_curvature, modulus 2 kappa (ridgesim: 6-point quadratic fit; see src/io/evolver.rs).");
+    let _ =
+        writeln!(f, "// Bending: star_perp_sq_mean_curvature, modulus 2 kappa (ridgesim: 6-point quadratic fit; see src/io/evolver.rs).");
     let _ = writeln!(f, "// ref_coord: material coordinates (u, v); the ridge-line is v = 0, vertices A, B at (-1/2, 0), (1/2, 0).");
     let _ = writeln!(f);
     let _ = writeln!(f, "parameter lam = {}", num(c.lambda));
