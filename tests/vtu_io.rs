@@ -144,10 +144,14 @@ fn round_trip_is_exact() {
     let back = read_vtu(&path).expect("read");
     assert_bit_equal(&mesh, &back);
 
-    // The string API agrees with the file API.
+    // The string API agrees with the file API; the default is compressed binary.
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), to_string_as(&mesh, VtuFormat::Binary));
+    assert!(std::fs::read_to_string(&path).unwrap().contains(r#"compressor="vtkZLibDataCompressor""#));
     let text = to_string(&mesh);
+    write_vtu_as(&path, &mesh, VtuFormat::Ascii).expect("write ascii");
     assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
     assert_bit_equal(&mesh, &parse(&text, "mesh.vtu").expect("parse"));
+    assert_bit_equal(&mesh, &read_vtu(&path).expect("read ascii"));
 
     // Comments stay well-formed XML: no "--" inside, one line each.
     for line in text.lines().filter(|l| l.starts_with("<!--")) {
@@ -200,13 +204,15 @@ fn every_truncation_is_an_error() {
 }
 
 #[test]
-fn binary_and_appended_formats_are_rejected() {
+fn unknown_formats_and_compressors_are_rejected() {
     let text = paraview_file("AAAAAAAAAAA=", "0 1 2 0 2 3", "3 6", "5 5")
-        .replace(r#"NumberOfComponents="3" format="ascii" RangeMin="0""#, r#"NumberOfComponents="3" format="binary" RangeMin="0""#);
+        .replace(r#"NumberOfComponents="3" format="ascii" RangeMin="0""#, r#"NumberOfComponents="3" format="hex" RangeMin="0""#);
     let msg = parse_err(&text);
-    assert!(msg.contains("only format=\"ascii\" is supported"), "{msg}");
+    assert!(msg.contains("only ascii, binary and appended are supported"), "{msg}");
+    let text = to_string_as(&sample_mesh(), VtuFormat::Binary).replace("vtkZLibDataCompressor", "vtkLZ4DataCompressor");
+    assert!(parse_err(&text).contains("only vtkZLibDataCompressor"));
 
-    // Appended raw data (not valid UTF-8) through the file API.
+    // Appended raw data that is too short for its header, through the file API.
     let dir = scratch_dir("appended");
     let path = dir.join("appended.vtu");
     let mut bytes = br#"<?xml version="1.0"?>
@@ -221,12 +227,85 @@ fn binary_and_appended_formats_are_rejected() {
   <AppendedData encoding="raw">
    _"#
     .to_vec();
+    let header = bytes.len();
     bytes.extend_from_slice(&[0xff, 0x3c, 0x00, 0xfe, 0x2f, 0x3e]);
     bytes.extend_from_slice(b"\n  </AppendedData>\n</VTKFile>\n");
     std::fs::write(&path, &bytes).unwrap();
-    let err = read_vtu(&path).expect_err("appended must fail").to_string();
-    assert!(err.contains("only format=\"ascii\" is supported"), "{err}");
+    let err = read_vtu(&path).expect_err("bad appended data must fail").to_string();
+    assert!(err.contains("binary header claims"), "{err}");
     assert!(err.starts_with(&path.display().to_string()), "{err}");
+    // The same with a good header: 24 bytes, three Float64.
+    bytes.truncate(header);
+    bytes.extend_from_slice(&24u64.to_le_bytes());
+    for v in [1.5f64, -2.0, 1e-300] {
+        bytes.extend_from_slice(&v.to_le_bytes());
+    }
+    bytes.extend_from_slice(b"\n  </AppendedData>\n</VTKFile>\n");
+    std::fs::write(&path, &bytes).unwrap();
+    assert_eq!(read_vtu(&path).expect("raw appended").points, vec![[1.5, -2.0, 1e-300]]);
+}
+
+/// Fixtures written by meshio and VTK (scripts/make_fixtures.py): the same two-triangle mesh
+/// with a point field `height` (Float64), a cell field `material` (Int32) and a 3-component
+/// point field `velocity` (Float32), in each binary layout.
+#[test]
+fn reads_meshio_and_vtk_binary_appended_and_compressed_files() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).expect("tests/fixtures") {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("vtu") {
+            continue;
+        }
+        let m = read_vtu(&path).unwrap_or_else(|e| panic!("{e}"));
+        let name = path.display();
+        assert_eq!(m.points.len(), 4, "{name}");
+        assert_eq!(m.points[2], [1.0, 1.0, 0.5], "{name}");
+        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]], "{name}");
+        assert_eq!(m.point_array("height").map(|a| a.values.clone()), Some(vec![0.0, 0.25, -1.0 / 3.0, 1e-300]), "{name}");
+        assert_eq!(m.cell_array("material").map(|a| a.values.clone()), Some(vec![7.0, -2.0]), "{name}");
+        let v = m.point_array("velocity").unwrap_or_else(|| panic!("{name}: velocity"));
+        assert_eq!((v.components, v.values[4], v.values[11]), (3, 0.5, -4.0), "{name}");
+        seen += 1;
+    }
+    assert!(seen >= 3, "expected at least 3 fixtures in {}", dir.display());
+}
+
+#[test]
+fn every_binary_truncation_is_an_error_and_never_panics() {
+    let text = to_string_as(&sample_mesh(), VtuFormat::Binary);
+    let end = text.trim_end().len();
+    for cut in (0..end).step_by(7).filter(|&c| text.is_char_boundary(c)) {
+        parse_err(&text[..cut]);
+    }
+    // Corrupt base64 or compressed bytes: errors, not panics.
+    let start = text.find("format=\"binary\">").unwrap() + 30;
+    for i in start..start + 120 {
+        for c in ['A', '=', '#', '/'] {
+            let mut t = text.clone().into_bytes();
+            t[i] = c as u8;
+            let _ = parse_bytes(&t, "m.vtu");
+        }
+    }
+}
+
+#[test]
+fn metadata_survives_without_comments_in_field_data() {
+    let mesh = sample_mesh();
+    for format in [VtuFormat::Binary, VtuFormat::Ascii] {
+        let text = to_string_as(&mesh, format);
+        let stripped: String = text.lines().filter(|l| !l.starts_with("<!--")).map(|l| format!("{l}\n")).collect();
+        let back = parse(&stripped, "m.vtu").expect("parse");
+        assert_eq!(back.metadata, mesh.metadata, "{format:?}");
+    }
+}
+
+#[test]
+fn inputs_that_are_not_regular_files_are_refused_unread() {
+    for path in ["/dev/zero", "/dev/null", "/tmp"] {
+        let err = read_vtu(std::path::Path::new(path)).expect_err(path).to_string();
+        assert!(err.contains("not a regular file"), "{err}");
+    }
 }
 
 #[test]

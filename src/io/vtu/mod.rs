@@ -1,25 +1,49 @@
 //! VTK XML UnstructuredGrid (`.vtu`) reading and writing for triangle meshes.
 //!
-//! Only the ASCII data format is supported. The writer emits `Float64` points
-//! and data arrays, `Int64` connectivity/offsets and `UInt8` cell types, with
-//! every float printed in shortest round-trip form, so `read_vtu(write_vtu(m))`
-//! reproduces `m` bit for bit. The reader is a small hand-written XML parser
-//! that also accepts ASCII files written by ParaView/VTK and meshio (either
-//! quote style, attributes in any order, `Float32`/integer data arrays,
-//! `Int32`/`UInt32`/... cell arrays, `<InformationKey>` children, comments).
+//! The writer emits `Float64` points and data arrays, `Int64` connectivity/offsets and `UInt8`
+//! cell types, either as zlib-compressed base64 (`format="binary"`, `header_type="UInt64"`,
+//! `compressor="vtkZLibDataCompressor"`: [`VtuFormat::Binary`], the default) or as text with
+//! every float printed in shortest round-trip form ([`VtuFormat::Ascii`]); either way
+//! `read_vtu(write_vtu(m))` reproduces `m` bit for bit.
+//!
+//! The reader is a small hand-written XML parser that accepts what ParaView/VTK, pyvista and
+//! meshio write: `format="ascii"`, `"binary"` (base64) and `"appended"` arrays (`<AppendedData
+//! encoding="raw">` or `"base64"`), plain or zlib-compressed, `header_type` `UInt32` or
+//! `UInt64`, either byte order; either quote style, attributes in any order, `Float32`/integer
+//! data arrays, `Int32`/`UInt32`/... cell arrays, `<InformationKey>` children, comments. It
+//! refuses files that are not regular files or are larger than [`MAX_INPUT_BYTES`] before
+//! reading them, and checks every size a binary header claims before allocating.
 //!
 //! Metadata is stored as XML comments `<!-- ridgesim:KEY=VALUE -->` right
 //! after the `<VTKFile>` opening tag, with key and value percent-escaped so
-//! the comment contains no `--`, no line breaks and no characters XML forbids.
+//! the comment contains no `--`, no line breaks and no characters XML forbids, and again as
+//! `UInt8` arrays `ridgesim_KEY` (the value's UTF-8 bytes) in the grid's `<FieldData>`, which
+//! VTK tools show and keep; the reader takes the comments, or the field data when a file has no
+//! metadata comments (a file saved again by ParaView).
 //!
 //! The writer lives in `writer.rs` ([`write_vtu`], [`to_string`]), the reader in `reader.rs`
-//! ([`read_vtu`], [`parse`]).
+//! ([`read_vtu`], [`parse`]), the binary encodings in `binary.rs`.
 
+mod binary;
 mod reader;
 mod writer;
 
-pub use reader::{parse, read_vtu};
-pub use writer::{to_string, write_vtu};
+pub use reader::{parse, parse_bytes, read_vtu};
+pub use writer::{to_string, to_string_as, write_vtu, write_vtu_as};
+
+/// The largest input file read (2 GiB); larger ones are refused before reading.
+pub const MAX_INPUT_BYTES: u64 = 2 << 30;
+
+/// How a `.vtu` is written.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VtuFormat {
+    /// zlib-compressed binary, base64 inline (`format="binary"`, `UInt64` headers): small, exact.
+    #[default]
+    Binary,
+    /// Plain text, shortest round-trip floats: readable and diffable, exact, ~4× larger.
+    Ascii,
+}
 
 use std::path::{Path, PathBuf};
 
@@ -99,6 +123,8 @@ impl VtuError {
 const VTK_TRIANGLE: usize = 5;
 /// Prefix of metadata comments.
 const META_PREFIX: &str = "ridgesim:";
+/// Prefix of the `<FieldData>` arrays holding the metadata.
+pub const FIELD_PREFIX: &str = "ridgesim_";
 
 fn parse_error(path: &str, message: impl Into<String>) -> VtuError {
     VtuError::Parse { path: path.to_string(), message: message.into() }

@@ -1,6 +1,7 @@
 //! Reading `.vtu` files: a small XML parser and the VTK UnstructuredGrid structure on top.
 
-use super::{DataArray, META_PREFIX, VTK_TRIANGLE, VtuError, VtuMesh, io_error, parse_error};
+use super::binary::{self, Layout, Numbers};
+use super::{DataArray, FIELD_PREFIX, MAX_INPUT_BYTES, META_PREFIX, VTK_TRIANGLE, VtuError, VtuMesh, io_error, parse_error};
 use std::borrow::Cow;
 use std::fmt;
 use std::path::Path;
@@ -34,25 +35,106 @@ fn unescape_meta(s: &str) -> Result<String, String> {
     String::from_utf8(out).map_err(|_| "metadata comment is not valid UTF-8 after unescaping".to_string())
 }
 
-/// Read and parse a `.vtu` file.
+/// Read and parse a `.vtu` file. A path that is not a regular file (a directory, a FIFO, a
+/// device such as `/dev/zero`) or a file larger than [`MAX_INPUT_BYTES`] is refused from its
+/// metadata, before anything is read (a [`VtuError::Parse`]: bad input).
 pub fn read_vtu(path: &Path) -> Result<VtuMesh, VtuError> {
-    let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
     let name = path.display().to_string();
-    match std::str::from_utf8(&bytes) {
-        Ok(text) => parse(text, &name),
-        Err(utf8) => {
-            // Usually raw binary appended data: parse a lossy copy so that the
-            // more helpful error (e.g. "only format=ascii") is reported.
-            parse(&String::from_utf8_lossy(&bytes), &name)?;
-            Err(parse_error(&name, format!("file is not valid UTF-8 (at byte {})", utf8.valid_up_to())))
-        }
+    let meta = std::fs::metadata(path).map_err(|e| io_error(path, e))?;
+    if !meta.is_file() {
+        return Err(parse_error(&name, "not a regular file (a directory, FIFO or device cannot be read as a mesh)"));
     }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(parse_error(&name, format!("file is {} bytes, larger than the {MAX_INPUT_BYTES} bytes accepted", meta.len())));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::io::Read::read_to_end(&mut std::io::Read::take(std::fs::File::open(path).map_err(|e| io_error(path, e))?, MAX_INPUT_BYTES + 1), &mut bytes)
+        .map_err(|e| io_error(path, e))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(parse_error(&name, format!("file grew past the {MAX_INPUT_BYTES} bytes accepted while being read")));
+    }
+    parse_bytes(&bytes, &name)
 }
 
 /// Parse `.vtu` XML text. `path_for_messages` prefixes error messages.
 pub fn parse(text: &str, path_for_messages: &str) -> Result<VtuMesh, VtuError> {
-    let cx = Ctx { text, path: path_for_messages };
+    parse_bytes(text.as_bytes(), path_for_messages)
+}
+
+/// Parse the bytes of a `.vtu` file: the XML, and raw binary `<AppendedData>` after it when
+/// there is some. `path_for_messages` prefixes error messages.
+pub fn parse_bytes(bytes: &[u8], path_for_messages: &str) -> Result<VtuMesh, VtuError> {
+    let name = path_for_messages;
+    // Appended data may be raw binary: the XML before it is parsed (closed by `</VTKFile>`),
+    // and the data after its `_` marker is addressed by the arrays' offsets.
+    let (head, appended) = match find_bytes(bytes, b"<AppendedData") {
+        None => (bytes, None),
+        Some(at) => {
+            let close = find_bytes(&bytes[at..], b">").map(|i| at + i).ok_or_else(|| parse_error(name, "truncated file: unterminated <AppendedData> tag"))?;
+            let tag = String::from_utf8_lossy(&bytes[at..close]);
+            let raw = if tag.contains("encoding=\"base64\"") || tag.contains("encoding='base64'") {
+                false
+            } else if tag.contains("encoding=\"raw\"") || tag.contains("encoding='raw'") {
+                true
+            } else {
+                return Err(parse_error(name, "<AppendedData> has no encoding=\"raw\" or \"base64\""));
+            };
+            let marker = bytes[close + 1..]
+                .iter()
+                .position(|b| !b.is_ascii_whitespace())
+                .map(|i| close + 1 + i)
+                .filter(|&i| bytes[i] == b'_')
+                .ok_or_else(|| parse_error(name, "<AppendedData> does not start with the '_' marker"))?;
+            (&bytes[..at], Some((raw, &bytes[marker + 1..])))
+        }
+    };
+    let text: Cow<'_, str> = match std::str::from_utf8(head) {
+        Ok(t) if appended.is_none() => Cow::Borrowed(t),
+        Ok(t) => Cow::Owned(format!("{t}</VTKFile>")),
+        Err(utf8) => return Err(parse_error(name, format!("file is not valid UTF-8 (at byte {})", utf8.valid_up_to()))),
+    };
+    let cx = Ctx { text: &text, path: name, layout: Layout { header_bytes: 4, compressed: false, little_endian: true }, appended: None };
     let doc = parse_xml(&cx)?;
+    let root = &doc.root;
+    let layout = layout_of(&cx, root)?;
+    let appended = appended.map(|(raw, data)| {
+        if raw {
+            (true, Cow::Borrowed(data))
+        } else {
+            (false, Cow::Owned(data.iter().copied().take_while(|&b| b != b'<').filter(|b| !b.is_ascii_whitespace()).collect()))
+        }
+    });
+    let cx = Ctx { text: &text, path: name, layout, appended: appended.as_ref().map(|(r, d)| (*r, d.as_ref())) };
+    parse_doc(&cx, &doc)
+}
+
+fn find_bytes(hay: &[u8], needle: &[u8]) -> Option<usize> {
+    hay.windows(needle.len()).position(|w| w == needle)
+}
+
+/// The binary layout from the `<VTKFile>` attributes.
+fn layout_of(cx: &Ctx<'_>, root: &Element<'_>) -> Result<Layout, VtuError> {
+    let header_bytes = match root.attr("header_type") {
+        None | Some("UInt32") => 4,
+        Some("UInt64") => 8,
+        Some(t) => return Err(cx.err_at(root.offset, format!("unsupported header_type=\"{}\" (UInt32 or UInt64)", shorten(t)))),
+    };
+    let little_endian = match root.attr("byte_order") {
+        None | Some("LittleEndian") => true,
+        Some("BigEndian") => false,
+        Some(b) => return Err(cx.err_at(root.offset, format!("unknown byte_order=\"{}\"", shorten(b)))),
+    };
+    let compressed = match root.attr("compressor") {
+        None | Some("") => false,
+        Some("vtkZLibDataCompressor") => true,
+        Some(c) => {
+            return Err(cx.err_at(root.offset, format!("compressor=\"{}\" is not supported (only vtkZLibDataCompressor)", shorten(c))));
+        }
+    };
+    Ok(Layout { header_bytes, compressed, little_endian })
+}
+
+fn parse_doc(cx: &Ctx<'_>, doc: &Document<'_>) -> Result<VtuMesh, VtuError> {
     let root = &doc.root;
     if root.name != "VTKFile" {
         return Err(cx.err_at(root.offset, format!("root element is <{}>, expected <VTKFile>", root.name)));
@@ -69,13 +151,16 @@ pub fn parse(text: &str, path_for_messages: &str) -> Result<VtuMesh, VtuError> {
         return Err(cx.err_at(extra.offset, "multiple <Piece> elements are not supported"));
     }
 
-    let n_points = count_attr(&cx, piece, "NumberOfPoints")?;
-    let n_cells = count_attr(&cx, piece, "NumberOfCells")?;
-    let points = read_points(&cx, piece, n_points)?;
-    let triangles = read_cells(&cx, piece, n_points, n_cells)?;
-    let point_data = read_data_arrays(&cx, piece.child("PointData"), "point", n_points, "points")?;
-    let cell_data = read_data_arrays(&cx, piece.child("CellData"), "cell", n_cells, "cells")?;
-    let metadata = read_metadata(&cx, &doc.comments)?;
+    let n_points = count_attr(cx, piece, "NumberOfPoints")?;
+    let n_cells = count_attr(cx, piece, "NumberOfCells")?;
+    let points = read_points(cx, piece, n_points)?;
+    let triangles = read_cells(cx, piece, n_points, n_cells)?;
+    let point_data = read_data_arrays(cx, piece.child("PointData"), "point", n_points, "points")?;
+    let cell_data = read_data_arrays(cx, piece.child("CellData"), "cell", n_cells, "cells")?;
+    let mut metadata = read_metadata(cx, &doc.comments)?;
+    if metadata.is_empty() {
+        metadata = read_field_metadata(cx, grid.child("FieldData"))?;
+    }
     Ok(VtuMesh { points, triangles, point_data, cell_data, metadata })
 }
 
@@ -83,6 +168,11 @@ pub fn parse(text: &str, path_for_messages: &str) -> Result<VtuMesh, VtuError> {
 struct Ctx<'a> {
     text: &'a str,
     path: &'a str,
+    /// How binary arrays are laid out.
+    layout: Layout,
+    /// The appended data after its `_` marker, and whether it is raw (else base64, whitespace
+    /// removed).
+    appended: Option<(bool, &'a [u8])>,
 }
 
 impl<'a> Ctx<'a> {
@@ -154,6 +244,7 @@ fn find_from(text: &str, from: usize, pat: &str) -> Option<usize> {
 /// Parse the XML structure. Stops at the end of the root element; rejects
 /// `<AppendedData>` and non-ASCII DataArrays as soon as they are opened.
 fn parse_xml<'a>(cx: &Ctx<'a>) -> Result<Document<'a>, VtuError> {
+    let cx = &Ctx { text: cx.text, path: cx.path, layout: cx.layout, appended: None };
     let text = cx.text;
     let mut pos = if text.starts_with('\u{feff}') { 3 } else { 0 };
     let mut stack: Vec<Element<'a>> = Vec::new();
@@ -319,23 +410,43 @@ fn parse_start_tag<'a>(cx: &Ctx<'a>, lt: usize) -> Result<(Element<'a>, bool, us
     }
 }
 
-/// Reject encodings this reader cannot handle as soon as their tag opens
-/// (appended data may be raw binary that must not be tokenised).
+/// Reject DataArray formats this reader does not know as soon as their tag opens.
 fn check_supported(cx: &Ctx<'_>, el: &Element<'_>) -> Result<(), VtuError> {
-    if el.name == "AppendedData" {
-        return Err(cx.err_at(el.offset, "file has an <AppendedData> section; only format=\"ascii\" is supported"));
-    }
     if el.name == "DataArray"
         && let Some(format) = el.attr("format")
-        && format != "ascii"
+        && !matches!(format, "ascii" | "binary" | "appended")
     {
         let name = el.attr("Name").unwrap_or("(unnamed)");
         return Err(cx.err_at(
             el.offset,
-            format!("DataArray '{}' has format=\"{}\"; only format=\"ascii\" is supported", shorten(name), shorten(format)),
+            format!("DataArray '{}' has format=\"{}\"; only ascii, binary and appended are supported", shorten(name), shorten(format)),
         ));
     }
     Ok(())
+}
+
+/// The numbers of a binary (`format="binary"`) or appended array; `None` for an ASCII one.
+/// At most `max_values` values are accepted (checked from the header before allocating).
+fn binary_numbers(cx: &Ctx<'_>, el: &Element<'_>, what: &str, max_values: usize) -> Result<Option<Numbers>, VtuError> {
+    let format = el.attr("format").unwrap_or("ascii");
+    if format == "ascii" {
+        return Ok(None);
+    }
+    let ty = el.attr("type").ok_or_else(|| cx.err_at(el.offset, format!("{what}: a {format} DataArray needs a type")))?;
+    let size = binary::type_size(ty).ok_or_else(|| cx.err_at(el.offset, format!("{what} has unsupported type \"{}\"", shorten(ty))))?;
+    let max_bytes = max_values.saturating_mul(size);
+    let bytes = if format == "binary" {
+        let chars: Vec<u8> = el.text.iter().flat_map(|s| s.bytes()).filter(|b| !b.is_ascii_whitespace()).collect();
+        binary::decode_base64(&chars, &cx.layout, max_bytes)
+    } else {
+        let (raw, data) = cx.appended.ok_or_else(|| cx.err_at(el.offset, format!("{what} is appended, but the file has no <AppendedData>")))?;
+        let offset = el.attr("offset").and_then(|o| o.trim().parse::<usize>().ok());
+        let offset = offset.ok_or_else(|| cx.err_at(el.offset, format!("{what}: appended DataArray without a valid offset")))?;
+        let at = data.get(offset..).ok_or_else(|| cx.err_at(el.offset, format!("{what}: offset {offset} is past the appended data")))?;
+        if raw { binary::decode_raw(at, &cx.layout, max_bytes) } else { binary::decode_base64(at, &cx.layout, max_bytes) }
+    };
+    let bytes = bytes.map_err(|m| cx.err_at(el.offset, format!("{what}: {m}")))?;
+    binary::numbers(&bytes, ty, cx.layout.little_endian).map(Some).map_err(|m| cx.err_at(el.offset, format!("{what}: {m}")))
 }
 
 /// Resolve entity and character references; literal whitespace controls
@@ -417,6 +528,11 @@ fn token_bound(el: &Element<'_>) -> usize {
 }
 
 fn f64_values(cx: &Ctx<'_>, el: &Element<'_>, what: &str, expected: usize) -> Result<Vec<f64>, VtuError> {
+    match binary_numbers(cx, el, what, expected.saturating_add(1))? {
+        Some(Numbers::Float(v)) => return Ok(v),
+        Some(Numbers::Int(v)) => return Ok(v.into_iter().map(|x| x as f64).collect()),
+        None => {}
+    }
     let mut out = Vec::with_capacity(expected.min(token_bound(el)));
     for seg in &el.text {
         for tok in seg.split_ascii_whitespace() {
@@ -428,6 +544,16 @@ fn f64_values(cx: &Ctx<'_>, el: &Element<'_>, what: &str, expected: usize) -> Re
 }
 
 fn int_values(cx: &Ctx<'_>, el: &Element<'_>, what: &str, expected: usize) -> Result<Vec<usize>, VtuError> {
+    match binary_numbers(cx, el, what, expected.saturating_add(1))? {
+        Some(Numbers::Int(v)) => {
+            return v
+                .into_iter()
+                .map(|x| usize::try_from(x).map_err(|_| cx.err_at(el.offset, format!("{what}: negative or too large value {x}"))))
+                .collect();
+        }
+        Some(Numbers::Float(_)) => return Err(cx.err_at(el.offset, format!("{what}: floating-point values where integers are needed"))),
+        None => {}
+    }
     let mut out = Vec::with_capacity(expected.min(token_bound(el)));
     for seg in &el.text {
         for tok in seg.split_ascii_whitespace() {
@@ -589,6 +715,29 @@ fn read_metadata(cx: &Ctx<'_>, comments: &[(usize, &str)]) -> Result<Vec<(String
         let key = unescape_meta(key).map_err(|m| cx.err_at(offset, m))?;
         let value = unescape_meta(value).map_err(|m| cx.err_at(offset, m))?;
         out.push((key, value));
+    }
+    Ok(out)
+}
+
+/// Metadata from the `UInt8` arrays `ridgesim_KEY` of `<FieldData>` (other arrays ignored).
+fn read_field_metadata(cx: &Ctx<'_>, section: Option<&Element<'_>>) -> Result<Vec<(String, String)>, VtuError> {
+    let Some(section) = section else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::new();
+    for arr in section.children_named("DataArray") {
+        let Some(key) = arr.attr("Name").and_then(|n| n.strip_prefix(FIELD_PREFIX)) else {
+            continue;
+        };
+        if !matches!(arr.attr("type"), Some("UInt8" | "Int8")) {
+            continue;
+        }
+        let what = format!("field data '{}'", shorten(arr.attr("Name").unwrap_or_default()));
+        let n = arr.attr("NumberOfTuples").and_then(|n| n.trim().parse::<usize>().ok()).unwrap_or(token_bound(arr));
+        let values = f64_values(cx, arr, &what, n)?;
+        let bytes: Option<Vec<u8>> = values.iter().map(|&v| if v.fract() == 0.0 && (-128.0..=255.0).contains(&v) { Some(v as i64 as u8) } else { None }).collect();
+        let text = bytes.and_then(|b| String::from_utf8(b).ok()).ok_or_else(|| cx.err_at(arr.offset, format!("{what} is not UTF-8 text")))?;
+        out.push((key.to_string(), text));
     }
     Ok(out)
 }

@@ -1,13 +1,20 @@
-//! Writing `.vtu` text: validation, the XML, shortest round-trip floats, metadata escaping.
+//! Writing `.vtu` text: validation, the XML (ASCII or zlib-compressed binary), shortest
+//! round-trip floats, metadata as comments and as `<FieldData>`.
 
-use super::{DataArray, META_PREFIX, VTK_TRIANGLE, VtuError, VtuMesh, io_error, parse_error};
+use super::{DataArray, FIELD_PREFIX, META_PREFIX, VTK_TRIANGLE, VtuError, VtuFormat, VtuMesh, io_error, parse_error};
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Validate `mesh` and write it atomically (see [`crate::io::write_atomic`]).
+/// Validate `mesh` and write it atomically (see [`crate::io::write_atomic`]) in the default
+/// format, [`VtuFormat::Binary`] (zlib-compressed, base64, `UInt64` headers).
 pub fn write_vtu(path: &Path, mesh: &VtuMesh) -> Result<(), VtuError> {
+    write_vtu_as(path, mesh, VtuFormat::default())
+}
+
+/// Validate `mesh` and write it atomically in `format`.
+pub fn write_vtu_as(path: &Path, mesh: &VtuMesh, format: VtuFormat) -> Result<(), VtuError> {
     validate(mesh, &path.display().to_string())?;
-    crate::io::write_atomic(path, to_string(mesh).as_bytes()).map_err(|e| io_error(path, e))
+    crate::io::write_atomic(path, to_string_as(mesh, format).as_bytes()).map_err(|e| io_error(path, e))
 }
 
 /// Check everything the reader would reject, so that whatever is written
@@ -48,13 +55,27 @@ fn validate_arrays(arrays: &[DataArray], kind: &str, count: usize, unit: &str, p
     Ok(())
 }
 
-/// The XML text of `mesh`. Does not validate; [`write_vtu`] does.
+/// The ASCII XML text of `mesh` ([`VtuFormat::Ascii`]). Does not validate; [`write_vtu`] does.
 pub fn to_string(mesh: &VtuMesh) -> String {
+    to_string_as(mesh, VtuFormat::Ascii)
+}
+
+/// The XML text of `mesh` in `format`. Does not validate; [`write_vtu_as`] does.
+///
+/// Every metadata entry is written twice: as the comment `<!-- ridgesim:KEY=VALUE -->` and as
+/// a `UInt8` array `ridgesim_KEY` of the value's UTF-8 bytes in the grid's `<FieldData>`, which
+/// ParaView and pyvista show (`field_data`) and keep when they save the file again.
+pub fn to_string_as(mesh: &VtuMesh, format: VtuFormat) -> String {
+    let fmt = format;
     let data_len: usize = mesh.point_data.iter().chain(&mesh.cell_data).map(|a| a.values.len()).sum();
     let mut out = String::with_capacity(1024 + 24 * (3 * mesh.points.len() + data_len) + 32 * mesh.triangles.len());
 
     out.push_str("<?xml version=\"1.0\"?>\n");
-    out.push_str("<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n");
+    out.push_str("<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\"");
+    if fmt == VtuFormat::Binary {
+        out.push_str(" compressor=\"vtkZLibDataCompressor\"");
+    }
+    out.push_str(">\n");
     for (key, value) in &mesh.metadata {
         out.push_str("<!-- ");
         out.push_str(META_PREFIX);
@@ -64,49 +85,101 @@ pub fn to_string(mesh: &VtuMesh) -> String {
         out.push_str(" -->\n");
     }
     out.push_str("  <UnstructuredGrid>\n");
+    if !mesh.metadata.is_empty() {
+        out.push_str("    <FieldData>\n");
+        for (key, value) in &mesh.metadata {
+            let name = format!("{FIELD_PREFIX}{key}");
+            write_array(&mut out, fmt, "UInt8", Some(&name), 1, Some(value.len()), Values::U8(value.as_bytes()));
+        }
+        out.push_str("    </FieldData>\n");
+    }
     // Writing into a String cannot fail, so fmt results are ignored below.
     let _ = writeln!(out, "    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{}\">", mesh.points.len(), mesh.triangles.len());
 
     for (section, arrays) in [("PointData", &mesh.point_data), ("CellData", &mesh.cell_data)] {
         let _ = writeln!(out, "      <{section}>");
         for a in arrays {
-            write_f64_array(&mut out, Some(&a.name), a.components, &a.values);
+            write_array(&mut out, fmt, "Float64", Some(&a.name), a.components, None, Values::F64(&a.values));
         }
         let _ = writeln!(out, "      </{section}>");
     }
 
     out.push_str("      <Points>\n");
     let coords: Vec<f64> = mesh.points.iter().flatten().copied().collect();
-    write_f64_array(&mut out, None, 3, &coords);
+    write_array(&mut out, fmt, "Float64", None, 3, None, Values::F64(&coords));
     out.push_str("      </Points>\n");
 
     out.push_str("      <Cells>\n");
-    out.push_str("        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
-    for [a, b, c] in &mesh.triangles {
-        let _ = writeln!(out, "          {a} {b} {c}");
-    }
-    out.push_str("        </DataArray>\n");
-    out.push_str("        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
-    write_rows(&mut out, 12, (1..=mesh.triangles.len()).map(|i| 3 * i));
-    out.push_str("        </DataArray>\n");
-    out.push_str("        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
-    write_rows(&mut out, 32, mesh.triangles.iter().map(|_| VTK_TRIANGLE));
-    out.push_str("        </DataArray>\n");
+    let conn: Vec<i64> = mesh.triangles.iter().flatten().map(|&v| v as i64).collect();
+    let offsets: Vec<i64> = (1..=mesh.triangles.len()).map(|i| 3 * i as i64).collect();
+    let types = vec![VTK_TRIANGLE as u8; mesh.triangles.len()];
+    write_array(&mut out, fmt, "Int64", Some("connectivity"), 1, None, Values::Triangles(&conn));
+    write_array(&mut out, fmt, "Int64", Some("offsets"), 1, None, Values::I64(&offsets));
+    write_array(&mut out, fmt, "UInt8", Some("types"), 1, None, Values::U8(&types));
     out.push_str("      </Cells>\n");
 
     out.push_str("    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
     out
 }
 
-/// A Float64 DataArray element; one tuple per line (several scalars per line).
-fn write_f64_array(out: &mut String, name: Option<&str>, components: usize, values: &[f64]) {
-    out.push_str("        <DataArray type=\"Float64\"");
+/// The values of one DataArray.
+enum Values<'a> {
+    F64(&'a [f64]),
+    I64(&'a [i64]),
+    /// Connectivity: three to a line in ASCII.
+    Triangles(&'a [i64]),
+    U8(&'a [u8]),
+}
+
+/// A DataArray element of VTK type `ty`, ASCII or compressed binary.
+fn write_array(
+    out: &mut String,
+    fmt: VtuFormat,
+    ty: &str,
+    name: Option<&str>,
+    components: usize,
+    tuples: Option<usize>,
+    values: Values<'_>,
+) {
+    let _ = write!(out, "        <DataArray type=\"{ty}\"");
     if let Some(name) = name {
         out.push_str(" Name=\"");
         escape_attr(name, out);
         out.push('"');
     }
-    let _ = writeln!(out, " NumberOfComponents=\"{components}\" format=\"ascii\">");
+    if matches!(values, Values::F64(_)) {
+        let _ = write!(out, " NumberOfComponents=\"{components}\"");
+    }
+    if let Some(n) = tuples {
+        let _ = write!(out, " NumberOfTuples=\"{n}\"");
+    }
+    let _ = writeln!(out, " format=\"{}\">", if fmt == VtuFormat::Binary { "binary" } else { "ascii" });
+    if fmt == VtuFormat::Binary {
+        let bytes: Vec<u8> = match values {
+            Values::F64(v) => v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            Values::I64(v) | Values::Triangles(v) => v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            Values::U8(v) => v.to_vec(),
+        };
+        out.push_str("          ");
+        super::binary::encode_zlib_base64(&bytes, out);
+        out.push('\n');
+    } else {
+        match values {
+            Values::F64(v) => write_f64_rows(out, components, v),
+            Values::Triangles(v) => {
+                for t in v.chunks(3) {
+                    let _ = writeln!(out, "          {} {} {}", t[0], t[1], t[2]);
+                }
+            }
+            Values::I64(v) => write_rows(out, 12, v.iter().map(|&x| x as usize)),
+            Values::U8(v) => write_rows(out, 32, v.iter().map(|&x| x as usize)),
+        }
+    }
+    out.push_str("        </DataArray>\n");
+}
+
+/// Float64 ASCII values; one tuple per line (several scalars per line).
+fn write_f64_rows(out: &mut String, components: usize, values: &[f64]) {
     let per_line = if components == 1 { 8 } else { components };
     for row in values.chunks(per_line.max(1)) {
         out.push_str("          ");
@@ -118,7 +191,6 @@ fn write_f64_array(out: &mut String, name: Option<&str>, components: usize, valu
         }
         out.push('\n');
     }
-    out.push_str("        </DataArray>\n");
 }
 
 /// Integers, `per_line` to a line.
