@@ -1,6 +1,6 @@
 //! `ridgesim buckle`: push on the vertices until the ridge buckles (docs/model.md §6–7).
 
-use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_file, write_json};
+use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_json};
 use crate::experiment::buckle::{BuckleSummary, Buckling, buckle, path_csv, set_load};
 use crate::load::{LoadSettings, LoadStep};
 use crate::solve::SolveSettings;
@@ -12,6 +12,12 @@ pub struct BuckleArgs {
     pub ridge: RidgeArgs,
     #[command(flatten)]
     pub threads: ThreadArgs,
+    #[command(flatten)]
+    pub output: super::OutputArgs,
+    /// Also write every load-path state (rest, then each load step) as path/step_NNNN.vtu and
+    /// the ParaView time series path.pvd over them (timestep = C_P; the rest state is 0).
+    #[arg(long)]
+    pub pvd: bool,
     /// Output directory.
     #[arg(long, default_value = "out/buckle")]
     pub out: PathBuf,
@@ -88,8 +94,12 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     let solve = SolveSettings { progress: a.trace, threads: a.threads.count(), ..Default::default() };
     let b = a.threads.run(|| buckle(&mut ridge, &start, solve, load, &a.at_delta, &mut on_step))??;
     bar.finish_and_clear();
-    write_file(&a.out.join("path.csv"), &path_csv(&b.path, load.modes))?;
+    let context = serde_json::json!({ "config": b.summary.config, "load": b.summary.load_settings });
+    super::write_csv(&a.out.join("path.csv"), &path_csv(&b.path, load.modes), &context)?;
     write_states(&a, &mut ridge, &b)?;
+    if a.pvd {
+        write_path_series(&a, &mut ridge, &b)?;
+    }
     // The summary last: it describes the files beside it.
     write_json(&a.out.join("summary.json"), &b.summary)?;
     if !b.summary.buckled {
@@ -109,11 +119,30 @@ fn write_states(a: &BuckleArgs, ridge: &mut crate::config::Ridge, b: &Buckling) 
     let meta = serde_json::json!({ "ridgesim_version": crate::VERSION, "config": b.summary.config, "load": b.summary.load_settings });
     for s in &b.states {
         set_load(ridge, s.step.load);
-        crate::io::state::write_state_vtu(&a.out.join(format!("{}.vtu", s.name)), ridge, &s.step.q, &meta)?;
-        write_file(&a.out.join(format!("profile_{}.csv", s.name)), &s.profile.ridge_csv())?;
-        write_file(&a.out.join(format!("bisector_{}.csv", s.name)), &s.profile.bisector_csv())?;
+        a.output.write_vtu(&a.out.join(format!("{}.vtu", s.name)), &crate::io::state::state_vtu(ridge, &s.step.q, &meta))?;
+        let context = serde_json::json!({ "config": b.summary.config, "state": s.name, "load_cp": s.step.load, "delta": s.step.delta });
+        super::write_csv(&a.out.join(format!("profile_{}.csv", s.name)), &s.profile.ridge_csv(), &context)?;
+        super::write_csv(&a.out.join(format!("bisector_{}.csv", s.name)), &s.profile.bisector_csv(), &context)?;
     }
     Ok(())
+}
+
+/// With --pvd: every load-path state as path/step_NNNN.vtu (0000 = rest) and path.pvd over
+/// them, timestep = C_P.
+fn write_path_series(a: &BuckleArgs, ridge: &mut crate::config::Ridge, b: &Buckling) -> Result<(), CliError> {
+    let mut entries = Vec::new();
+    for (k, step) in std::iter::once(&b.path.rest).chain(&b.path.steps).enumerate() {
+        set_load(ridge, step.load);
+        let file = format!("path/step_{k:04}.vtu");
+        let meta = serde_json::json!({
+            "ridgesim_version": crate::VERSION, "config": b.summary.config, "load": b.summary.load_settings,
+            "step": k, "load_cp": step.load, "delta": step.delta, "stable": step.stable, "buckled": step.buckled,
+        });
+        a.output.write_vtu(&a.out.join(&file), &crate::io::state::state_vtu(ridge, &step.q, &meta))?;
+        entries.push(crate::io::pvd::PvdEntry { timestep: step.load, file });
+    }
+    let path = a.out.join("path.pvd");
+    crate::io::pvd::write_pvd(&path, &entries).map_err(|e| crate::Error::io(&path, e))
 }
 
 fn print_buckle(s: &BuckleSummary, out: &std::path::Path) {

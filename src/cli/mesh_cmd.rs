@@ -3,7 +3,6 @@
 use super::{CliError, RidgeArgs, print_json};
 use crate::config::RidgeConfig;
 use crate::geometry::Flanks;
-use crate::io::vtu::write_vtu;
 use std::path::PathBuf;
 
 use crate::io::state::sheet_vtu;
@@ -13,6 +12,8 @@ use crate::io::state::sheet_vtu;
 pub struct MeshArgs {
     #[command(flatten)]
     pub ridge: RidgeArgs,
+    #[command(flatten)]
+    pub output: super::OutputArgs,
     /// Output directory (created if missing); the mesh is written as DIR/mesh.vtu.
     #[arg(long)]
     pub out: PathBuf,
@@ -74,7 +75,7 @@ pub fn run(a: MeshArgs) -> Result<(), CliError> {
         mesh_file: "mesh.vtu",
     };
     let path = a.out.join(s.mesh_file);
-    write_vtu(&path, &sheet_vtu(sheet, &sheet.x0, &s))?;
+    a.output.write_vtu(&path, &sheet_vtu(sheet, &sheet.x0, &s))?;
     if a.json {
         print_json(&serde_json::to_value(&s).unwrap_or_default());
         return Ok(());

@@ -201,3 +201,43 @@ pub(crate) fn show_progress(quiet: bool, json: bool) -> bool {
     !quiet && !json && std::io::IsTerminal::is_terminal(&std::io::stderr())
 }
 
+
+// --- Output formats (issue 14): .vtu encoding, .npy copies, CSV sidecars ----------------------
+
+/// How result meshes are written, for every command that writes .vtu (relax, buckle, modes,
+/// mesh).
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct OutputArgs {
+    /// .vtu encoding: binary (zlib-compressed base64, UInt64 headers; ParaView, VTK, meshio and
+    /// pyvista read it) or ascii (plain text).
+    #[arg(long = "vtu", value_enum, default_value_t = crate::io::vtu::VtuFormat::Binary)]
+    pub vtu: crate::io::vtu::VtuFormat,
+    /// Also write each NAME.vtu's arrays for numpy, as NAME_npy/{positions,triangles,FIELD}.npy
+    /// with an index.json (shapes, point/cell, the summary).
+    #[arg(long)]
+    pub npy: bool,
+}
+
+impl OutputArgs {
+    /// Write `mesh` to `path` in the chosen encoding, atomically; with `--npy` also its
+    /// arrays into [`npy_dir`] of `path`.
+    pub fn write_vtu(&self, path: &std::path::Path, mesh: &crate::io::vtu::VtuMesh) -> Result<(), CliError> {
+        crate::io::vtu::write_vtu_as(path, mesh, self.vtu)?;
+        if self.npy {
+            crate::io::npy::write_npy_dir(&npy_dir(path), mesh)?;
+        }
+        Ok(())
+    }
+}
+
+/// The directory of the .npy copies of `DIR/NAME.vtu`: `DIR/NAME_npy`.
+pub fn npy_dir(vtu: &std::path::Path) -> std::path::PathBuf {
+    let stem = vtu.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    vtu.with_file_name(format!("{stem}_npy"))
+}
+
+/// Write a CSV table and its JSON sidecar `NAME.csv.json` (units per column, version,
+/// `context`), atomically; a failure names the file.
+pub fn write_csv(path: &std::path::Path, csv: &str, context: &impl serde::Serialize) -> Result<(), CliError> {
+    crate::io::table::write_csv(path, csv, context).map_err(|e| crate::Error::io(path, e))
+}

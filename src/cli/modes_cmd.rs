@@ -5,7 +5,7 @@
 
 use super::{CliError, RidgeArgs, print_json};
 use crate::error::{InputError, in_range};
-use crate::io::vtu::{DataArray, write_vtu};
+use crate::io::vtu::DataArray;
 use crate::load::{LoadError, LoadRun, LoadSettings, LoadStep};
 use crate::modes::{EigenMethod, MAX_DENSE_DOFS, Metric, ModeSettings, ModesSummary, lowest_modes, mode_rows};
 use crate::solve::SolveSettings;
@@ -19,6 +19,8 @@ pub struct ModesArgs {
     pub ridge: RidgeArgs,
     #[command(flatten)]
     pub threads: super::ThreadArgs,
+    #[command(flatten)]
+    pub output: super::OutputArgs,
     /// Tip load C_P ≥ 0 of the equilibrium (default: the resting ridge).
     #[arg(long, allow_hyphen_values = true, conflicts_with = "delta")]
     pub load: Option<f64>,
@@ -122,8 +124,8 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
         let values = shape.displacement.iter().flatten().copied().collect();
         vtu.point_data.push(DataArray { name: format!("mode_{}_vector", j + 1), components: 3, values });
     }
-    write_vtu(&a.out.join("modes.vtu"), &vtu)?;
-    super::write_file(&a.out.join("modes.csv"), &summary.csv())?;
+    a.output.write_vtu(&a.out.join("modes.vtu"), &vtu)?;
+    super::write_csv(&a.out.join("modes.csv"), &summary.csv(), &serde_json::json!({ "config": config, "metric": settings.metric }))?;
     super::write_file(&a.out.join("summary.json"), &serde_json::to_string_pretty(&json).unwrap_or_default())?;
     if a.json {
         print_json(&json);

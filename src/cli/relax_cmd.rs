@@ -1,6 +1,6 @@
 //! `ridgesim relax`: the resting ridge, certified (docs/model.md §5), and the resting-ridge study.
 
-use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_file, write_json};
+use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_json};
 use crate::experiment::relax::RelaxSummary;
 use crate::experiment::sweep::{self, SweepEvent, SweepSummary};
 use crate::solve::relax::{Continuation, Relaxation, Start};
@@ -16,6 +16,8 @@ pub struct RelaxArgs {
     pub ridge: RidgeArgs,
     #[command(flatten)]
     pub threads: ThreadArgs,
+    #[command(flatten)]
+    pub output: super::OutputArgs,
     /// Minimiser: newton (certified line-search Newton), trust (certified trust-region Newton),
     /// cg or lbfgs (the baselines, the paper's method; certified afterwards).
     #[arg(long, value_enum, default_value_t = Method::Newton)]
@@ -96,7 +98,7 @@ pub fn run(a: RelaxArgs) -> Result<(), CliError> {
     };
     let summary = RelaxSummary::new(&ridge, &m, &relaxation);
     // The state first, the summary last: a summary always describes the sheet beside it.
-    crate::io::state::write_state_vtu(&a.out.join("sheet.vtu"), &ridge, &m.q, &summary)?;
+    a.output.write_vtu(&a.out.join("sheet.vtu"), &crate::io::state::state_vtu(&ridge, &m.q, &summary))?;
     write_json(&a.out.join("summary.json"), &summary)?;
     if a.json {
         print_json(&summary);
@@ -144,7 +146,7 @@ fn run_sweep(a: &RelaxArgs, base: crate::config::RidgeConfig, relaxation: Relaxa
     let earlier: Option<SweepSummary> = if a.resume { read_earlier(&json_path)? } else { None };
     let show = !a.quiet && !a.json;
     let mut on_row = |s: &SweepSummary, event: SweepEvent| -> Result<(), CliError> {
-        write_file(&a.out.join("sweep.csv"), &s.csv())?;
+        super::write_csv(&a.out.join("sweep.csv"), &s.csv(), &serde_json::json!({ "config": base, "solver": relaxation }))?;
         write_json(&json_path, s)?;
         match event {
             SweepEvent::Resumed(r) if show => eprintln!("  λ = {:.3e}: resumed from {}", r.lambda, json_path.display()),

@@ -1,6 +1,9 @@
 //! File input/output: mesh formats, sheet states as meshes, and crash-safe file writing.
 
+pub mod npy;
+pub mod pvd;
 pub mod state;
+pub mod table;
 pub mod vtu;
 
 use std::fs::{self, File};

@@ -4,11 +4,14 @@
 //! counts, triangle areas and fit conditions); [`state_vtu`] adds the displacement and the
 //! per-triangle energy densities, strain and curvature of a state `q` of a ridge. Both embed a
 //! JSON summary as the metadata comment `<!-- ridgesim:summary=… -->`. [`sheet_from_vtu`] is
-//! the inverse used by `ridgesim energy`: a sheet whose material coordinates come from the
-//! point field `material` and whose start positions are the file's points.
+//! the inverse used by `ridgesim energy` for foreign files: a free-edge sheet whose material
+//! coordinates come from the point field `material` and whose start positions are the file's
+//! points. For ridgesim's own files, [`provenance`] reads the ridge configuration back from the
+//! summary and [`ridge_state_from_vtu`] rebuilds that ridge (mirror planes included) and
+//! recovers the state `q` of the file's positions, checked.
 
-use super::vtu::{DataArray, VtuError, VtuMesh, write_vtu};
-use crate::config::Ridge;
+use super::vtu::{DataArray, VtuError, VtuFormat, VtuMesh, write_vtu_as};
+use crate::config::{Ridge, RidgeConfig};
 use crate::mesh::Mesh;
 use crate::sheet::{Sheet, SheetError};
 use crate::vec3::Vec3;
@@ -72,9 +75,15 @@ pub fn state_vtu(ridge: &Ridge, q: &[f64], summary: &impl Serialize) -> VtuMesh 
     vtu
 }
 
-/// Write [`state_vtu`] of `ridge` at `q` to `path`, atomically (see [`write_vtu`]).
+/// Write [`state_vtu`] of `ridge` at `q` to `path`, atomically, in the default format
+/// (compressed binary; see [`super::vtu::write_vtu`]).
 pub fn write_state_vtu(path: &Path, ridge: &Ridge, q: &[f64], summary: &impl Serialize) -> Result<(), VtuError> {
-    write_vtu(path, &state_vtu(ridge, q, summary))
+    write_state_vtu_as(path, ridge, q, summary, VtuFormat::default())
+}
+
+/// [`write_state_vtu`] in `format`.
+pub fn write_state_vtu_as(path: &Path, ridge: &Ridge, q: &[f64], summary: &impl Serialize, format: VtuFormat) -> Result<(), VtuError> {
+    write_vtu_as(path, &state_vtu(ridge, q, summary), format)
 }
 
 /// Why a `.vtu` mesh does not describe a sheet ([`sheet_from_vtu`]).
@@ -97,6 +106,9 @@ pub enum SheetFromVtuError {
         /// The number of points.
         points: usize,
     },
+    /// The mesh has no triangles (nothing to evaluate).
+    #[error("the mesh has no triangles")]
+    NoTriangles,
     /// A material coordinate is NaN or infinite.
     #[error("point field 'material' has a non-finite value at point {point}")]
     NonFiniteMaterial {
@@ -111,6 +123,9 @@ pub enum SheetFromVtuError {
 /// The free sheet (no constraint planes) that `vtu` describes: material coordinates from the
 /// 2-component point field `material`, start positions from the points, triangles as they are.
 pub fn sheet_from_vtu(vtu: &VtuMesh) -> Result<Sheet, SheetFromVtuError> {
+    if vtu.triangles.is_empty() {
+        return Err(SheetFromVtuError::NoTriangles);
+    }
     let field = vtu.point_array("material").ok_or(SheetFromVtuError::NoMaterial)?;
     if field.components != 2 {
         return Err(SheetFromVtuError::MaterialComponents { components: field.components });
@@ -124,4 +139,89 @@ pub fn sheet_from_vtu(vtu: &VtuMesh) -> Result<Sheet, SheetFromVtuError> {
     }
     let mesh = Mesh { material, triangles: vtu.triangles.clone() };
     Ok(Sheet::new(mesh, vtu.points.clone(), vec![], &|_, _| None)?)
+}
+
+/// Why a ridgesim file does not describe the ridge of its provenance ([`provenance`],
+/// [`ridge_state_from_vtu`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RidgeFromVtuError {
+    /// The summary is not JSON, or its `config` is not a ridge configuration.
+    #[error("its ridgesim summary has an unreadable config ({0})")]
+    Provenance(String),
+    /// The configuration is out of range or its ridge cannot be built.
+    #[error("the ridge of its provenance cannot be built: {0}")]
+    Build(String),
+    /// The file's mesh is not the ridge's mesh.
+    #[error("its mesh is not the mesh of its provenance: {0}")]
+    Mesh(String),
+    /// The positions are not a configuration of the ridge (off its mirror planes or vertex
+    /// lines): rebuilding them from their reduced coordinates moves a node.
+    #[error("point {point} is {distance:.3e} off the mirror-plane constraints of its provenance (tolerance {tolerance:e})")]
+    Constraints {
+        /// The node that moved most.
+        point: usize,
+        /// How far it moved.
+        distance: f64,
+        /// The tolerance.
+        tolerance: f64,
+    },
+}
+
+/// How far from the positions their reduction may rebuild them ([`ridge_state_from_vtu`]).
+pub const REDUCTION_TOLERANCE: f64 = 1e-9;
+/// How far the file's material coordinates may lie from the rebuilt mesh's.
+pub const MATERIAL_TOLERANCE: f64 = 1e-12;
+
+/// The ridge configuration a ridgesim file records: the `config` of the summary (metadata
+/// [`SUMMARY_KEY`], written by [`sheet_vtu`]). `None` for a file without a summary or whose
+/// summary has no `config` (a foreign file); an error for a `config` that cannot be read.
+pub fn provenance(vtu: &VtuMesh) -> Result<Option<RidgeConfig>, RidgeFromVtuError> {
+    let Some((_, text)) = vtu.metadata.iter().find(|(k, _)| k == SUMMARY_KEY) else {
+        return Ok(None);
+    };
+    let summary: serde_json::Value = serde_json::from_str(text).map_err(|e| RidgeFromVtuError::Provenance(e.to_string()))?;
+    match summary.get("config") {
+        None => Ok(None),
+        Some(c) => serde_json::from_value(c.clone()).map(Some).map_err(|e| RidgeFromVtuError::Provenance(e.to_string())),
+    }
+}
+
+/// The ridge of `config` (mirror planes and all) and the reduced state `q` of the positions of
+/// `vtu`: checks that the file's mesh is the ridge's (node count, triangles, material
+/// coordinates to [`MATERIAL_TOLERANCE`]) and that the positions rebuilt from `q` are the
+/// file's to [`REDUCTION_TOLERANCE`].
+pub fn ridge_state_from_vtu(vtu: &VtuMesh, config: &RidgeConfig) -> Result<(Ridge, Vec<f64>), RidgeFromVtuError> {
+    let ridge = config.build().map_err(|e| RidgeFromVtuError::Build(e.to_string()))?;
+    let sheet = ridge.model.sheet();
+    let mesh = |m: String| RidgeFromVtuError::Mesh(m);
+    if vtu.points.len() != sheet.n_nodes() {
+        return Err(mesh(format!("{} points, the ridge has {} nodes", vtu.points.len(), sheet.n_nodes())));
+    }
+    if vtu.triangles != sheet.mesh.triangles {
+        let t = vtu.triangles.iter().zip(&sheet.mesh.triangles).position(|(a, b)| a != b).unwrap_or(vtu.triangles.len().min(sheet.mesh.triangles.len()));
+        return Err(mesh(format!("triangle {t} differs ({} triangles, the ridge has {})", vtu.triangles.len(), sheet.mesh.triangles.len())));
+    }
+    if let Some(field) = vtu.point_array("material") {
+        if field.components != 2 || field.values.len() != 2 * sheet.n_nodes() {
+            return Err(mesh("point field 'material' is not 2 components per point".into()));
+        }
+        for (i, (m, r)) in field.values.chunks_exact(2).zip(&sheet.mesh.material).enumerate() {
+            let d = (m[0] - r[0]).abs().max((m[1] - r[1]).abs());
+            if !(d <= MATERIAL_TOLERANCE) {
+                return Err(mesh(format!("material coordinate of point {i} is {d:.3e} from the ridge's")));
+            }
+        }
+    }
+    let q = sheet.reduce(&vtu.points);
+    let back = sheet.positions(&q);
+    let (point, distance) = back
+        .iter()
+        .zip(&vtu.points)
+        .map(|(a, b)| crate::vec3::norm(crate::vec3::sub(*a, *b)))
+        .enumerate()
+        .fold((0, 0.0), |(bi, bd), (i, d)| if !(d <= bd) { (i, d) } else { (bi, bd) });
+    if !(distance <= REDUCTION_TOLERANCE) {
+        return Err(RidgeFromVtuError::Constraints { point, distance, tolerance: REDUCTION_TOLERANCE });
+    }
+    Ok((ridge, q))
 }

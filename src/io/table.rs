@@ -1,0 +1,105 @@
+//! CSV tables people can load: every CSV ridgesim writes gets a JSON sidecar `NAME.csv.json`
+//! describing it — the ridgesim version, the file's context (ridge configuration: λ,
+//! geometry, mesh), the number of rows, and each column's unit and meaning. The CSV itself
+//! stays plain (one header line, comma separated, no comments), so `numpy.genfromtxt(...,
+//! names=True, delimiter=",")` and `pandas.read_csv` read it unchanged.
+
+use serde::Serialize;
+use std::path::Path;
+
+/// One column of a table.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Column {
+    /// The header name.
+    pub name: String,
+    /// Its unit in ridgesim's units (X = ridge length, κ = bending modulus); `"1"` for a
+    /// dimensionless number, `null` where unknown.
+    pub unit: Option<&'static str>,
+    /// What it is.
+    pub description: Option<&'static str>,
+}
+
+/// Unit and meaning of the columns ridgesim writes (path.csv, sweep.csv, modes.csv, profile
+/// and bisector CSVs, collapse tables).
+fn describe(name: &str) -> (Option<&'static str>, Option<&'static str>) {
+    let (u, d) = match name {
+        "load_cp" => ("κ X^6", "tip-load strength C_P (docs/model.md §6)"),
+        "delta" => ("X", "inward vertex displacement Δ = d₀ − d"),
+        "energy_bending" => ("κ", "bending energy E_B"),
+        "energy_stretching" => ("κ", "stretching energy E_S"),
+        "energy_potential" => ("κ", "tip-load potential E_P"),
+        "energy_total" => ("κ", "elastic energy E = E_B + E_S"),
+        "lowest_eigenvalue" => ("κ/X^2", "lowest Hessian eigenvalue (plain metric)"),
+        "stable" => ("bool", "certified minimum (no negative Hessian eigenvalue)"),
+        "ridge_strain_mid" => ("1", "mean ridge-line strain over the middle half of the ridge"),
+        "buckled" => ("bool", "past buckling"),
+        "iterations" => ("1", "Newton iterations"),
+        "solve_seconds" | "eigen_seconds" | "seconds" => ("s", "wall time"),
+        "lambda" => ("1", "thickness aspect ratio λ = sqrt(κ/(Yh))/X"),
+        "resolution" | "refined_resolution" => ("1", "mesh resolution knob N"),
+        "nodes" => ("1", "mesh nodes"),
+        "bending_to_stretching" => ("1", "B/S = E_B/E_S"),
+        "vertex_distance" => ("X", "vertex distance d = |r_B − r_A|"),
+        "inset_a" | "inset_b" => ("X", "vertex inset along its line from the sharp-fold corner"),
+        "refined_energy" => ("κ", "energy on the refined mesh"),
+        "refinement_change" => ("1", "relative change of the energy on refinement"),
+        "index" => ("1", "mode index, ascending eigenvalue"),
+        "eigenvalue" => ("κ/X^2 (plain) or κ/X^4 (mass)", "Hessian eigenvalue (metric in summary.json)"),
+        "residual" => ("1", "relative eigen-residual"),
+        "participation_ratio" => ("1", "localisation: participation ratio of the normal displacement"),
+        "centre" | "from_vertex" => ("X", "mode position along the ridge"),
+        "ridge_fraction" => ("1", "fraction of the mode on the ridge line"),
+        "ridge_sign_changes" => ("1", "sign changes of the mode along the ridge"),
+        "amplitude" => ("X", "mode amplitude"),
+        "amplitude_stiffness" => ("κ/X^2", "stiffness of the mode amplitude"),
+        "s" => ("X", "arc length along the ridge line from its midpoint"),
+        "strain_ss" => ("1", "longitudinal strain ε_ss on the ridge line"),
+        "curvature_perp" => ("1/X", "transverse curvature C_⊥"),
+        "curvature_ss" => ("1/X", "longitudinal curvature C_ss"),
+        "ratio_over_h" => ("1", "|ε|/(h C), strain over thickness × curvature"),
+        "v" => ("X", "distance across the ridge on the bisector"),
+        "scaled_delta" => ("1", "Δ λ^(−2/3)"),
+        "v_scaled" => ("1", "v λ^(−1/3)"),
+        "curvature_scaled" => ("1", "C_⊥ λ^(1/3)"),
+        n if n.starts_with("eig_") => ("κ/X^2", "K-th lowest Hessian eigenvalue (plain metric)"),
+        _ => return (None, None),
+    };
+    (Some(u), Some(d))
+}
+
+/// The columns of `csv` (from its header line), described.
+pub fn columns(csv: &str) -> Vec<Column> {
+    let header = csv.lines().next().unwrap_or_default();
+    header
+        .split(',')
+        .filter(|n| !n.is_empty())
+        .map(|n| {
+            let (unit, description) = describe(n.trim());
+            Column { name: n.trim().to_string(), unit, description }
+        })
+        .collect()
+}
+
+/// The sidecar of the table `csv` written as `file_name`, with `context` (typically the
+/// ridge configuration and the command's settings).
+pub fn sidecar(file_name: &str, csv: &str, context: &impl Serialize) -> serde_json::Value {
+    serde_json::json!({
+        "file": file_name,
+        "ridgesim_version": crate::VERSION,
+        "format": "CSV, comma separated, one header line, no comments; empty field = no value",
+        "units": "X = ridge length, κ = bending modulus (docs/model.md §1)",
+        "rows": csv.lines().count().saturating_sub(1),
+        "columns": columns(csv),
+        "context": serde_json::to_value(context).unwrap_or_default(),
+    })
+}
+
+/// Write `csv` to `path` and its sidecar to `path` + `.json`, each atomically (the table first).
+pub fn write_csv(path: &Path, csv: &str, context: &impl Serialize) -> std::io::Result<()> {
+    super::write_atomic(path, csv.as_bytes())?;
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let mut side = path.as_os_str().to_owned();
+    side.push(".json");
+    let text = serde_json::to_string_pretty(&sidecar(&name, csv, context)).unwrap_or_default();
+    super::write_atomic(Path::new(&side), text.as_bytes())
+}
