@@ -197,4 +197,5 @@ fn every_bad_input_exits_2_with_one_line_and_writes_nothing() {
     }
     assert!(failures.is_empty(), "{} of {} cases failed:\n{}", failures.len(), cases.len(), failures.join("\n"));
     eprintln!("{} bad inputs checked ({n_files} bad files)", cases.len());
+    let _ = std::fs::remove_dir_all(&files);
 }
