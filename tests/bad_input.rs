@@ -174,6 +174,21 @@ fn every_bad_input_exits_2_with_one_line_and_writes_nothing() {
         let _ = what;
     }
     cases.push((vec!["energy".into(), "--mesh".into(), m.clone(), "--lambda".into(), "1e-3".into()], "provenance".into()));
+    // --from: a state file for relax and buckle.
+    let fixture = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/meshio_zlib.vtu");
+    for cmd in ["relax", "buckle"] {
+        cases.push((vec![cmd.into(), "--from".into(), "/nonexistent/x.vtu".into()], "from".into()));
+        cases.push((vec![cmd.into(), "--from".into(), fixture.into()], "provenance".into()));
+        cases.push((vec![cmd.into(), "--from".into(), m.clone(), "--lambda".into(), "2e-3".into()], "lambda".into()));
+        cases.push((vec![cmd.into(), "--from".into(), m.clone(), "--resolution".into(), "2".into()], "resolution".into()));
+        cases.push((vec![cmd.into(), "--from".into(), m.clone(), "--dihedral".into(), "120".into()], "dihedral".into()));
+        cases.push((vec![cmd.into(), "--from".into(), "/dev/zero".into()], "not a regular file".into()));
+    }
+    cases.push((vec!["relax".into(), "--from".into(), m.clone(), "--sweep".into()], "sweep".into()));
+    cases.push((vec!["relax".into(), "--from".into(), m.clone(), "--no-continuation".into()], "no-continuation".into()));
+    for (_, path) in bad.iter().filter(|(w, _)| w.contains("provenance") || w.contains("mirror")) {
+        cases.push((vec!["relax".into(), "--from".into(), path.to_str().unwrap().into()], "from".into()));
+    }
     assert!(cases.len() >= 100, "{} cases", cases.len());
 
     let mut failures = Vec::new();

@@ -103,3 +103,25 @@ fn the_sweep_table_on_stdout_is_pure_csv_and_has_a_sidecar() {
     assert_eq!(side["context"]["config"]["dihedral_deg"], 90.0);
     assert!(side["ridgesim_version"].is_string());
 }
+
+#[test]
+fn relax_and_buckle_restart_from_a_written_state() {
+    let out = tmp("restart");
+    let first = out.join("first");
+    let s = json(&ridgesim(&["relax", "--lambda", "1e-2", "--resolution", "1", "--quiet", "--json", "--out", first.to_str().unwrap()]));
+    let sheet = first.join("sheet.vtu");
+    // Relaxing the relaxed sheet again: its ridge from the file, already converged.
+    let again = out.join("again");
+    let r = json(&ridgesim(&["relax", "--from", sheet.to_str().unwrap(), "--quiet", "--json", "--out", again.to_str().unwrap()]));
+    assert_eq!(r["config"], s["config"]);
+    assert_eq!(r["converged"], true);
+    assert!(r["iterations"].as_u64().unwrap() <= 1, "{}", r["iterations"]);
+    let (a, b) = (r["energy"]["total"].as_f64().unwrap(), s["energy"]["total"].as_f64().unwrap());
+    assert!((a - b).abs() <= 1e-10 * b, "{a} vs {b}");
+    // The load path from the written rest state starts at that rest energy.
+    let bk = out.join("buckle");
+    let r = json(&ridgesim(&["buckle", "--from", sheet.to_str().unwrap(), "--quiet", "--json", "--out", bk.to_str().unwrap()]));
+    let e0 = r["rest"]["energy"].as_f64().unwrap();
+    assert!((e0 - b).abs() <= 1e-9 * b, "{e0} vs {b}");
+    assert_eq!(r["buckled"], true);
+}

@@ -18,6 +18,10 @@ pub struct BuckleArgs {
     /// the ParaView time series path.pvd over them (timestep = C_P; the rest state is 0).
     #[arg(long)]
     pub pvd: bool,
+    /// Start the load path from the state in FILE.vtu, a .vtu ridgesim wrote (relax's
+    /// sheet.vtu): its ridge (λ, geometry, mesh) comes from the file's provenance.
+    #[arg(long, value_name = "FILE.vtu")]
+    pub from: Option<PathBuf>,
     /// Output directory.
     #[arg(long, default_value = "out/buckle")]
     pub out: PathBuf,
@@ -81,10 +85,17 @@ impl BuckleArgs {
 pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
     let load = a.load_settings()?;
+    let from = a.from.as_ref().map(|p| super::read_start("from", p, &a.ridge)).transpose()?;
     super::check_output_dir(&a.out)?;
-    let mut ridge = config.build()?;
     // LoadRun adds the seeded imperfection of `load` to the start itself.
-    let start = ridge.rest_guess();
+    let (mut ridge, start) = match from {
+        Some(rq) => rq,
+        None => {
+            let ridge = config.build()?;
+            let start = ridge.rest_guess();
+            (ridge, start)
+        }
+    };
     let bar = if super::show_progress(a.quiet, a.json) { indicatif::ProgressBar::new_spinner() } else { indicatif::ProgressBar::hidden() };
     let mut on_step = |s: &LoadStep| {
         let e = s.energies.bending + s.energies.stretching;

@@ -241,3 +241,41 @@ pub fn npy_dir(vtu: &std::path::Path) -> std::path::PathBuf {
 pub fn write_csv(path: &std::path::Path, csv: &str, context: &impl serde::Serialize) -> Result<(), CliError> {
     crate::io::table::write_csv(path, csv, context).map_err(|e| crate::Error::io(path, e))
 }
+
+/// A start state read from a ridgesim .vtu (`--from FILE`): the ridge its provenance records
+/// (the summary's `config`) and the reduced state of its positions ([`crate::io::state`]).
+/// Ridge options left at their defaults take the file's values; one set to a value other than
+/// the file's is an error naming it. Any problem with the file is an error naming `field`.
+pub(crate) fn read_start(field: &str, path: &std::path::Path, args: &RidgeArgs) -> Result<(crate::config::Ridge, Vec<f64>), CliError> {
+    use crate::io::vtu::VtuError;
+    let name = path.display().to_string();
+    let vtu = crate::io::vtu::read_vtu(path).map_err(|e| match &e {
+        VtuError::Io { source, .. } if source.kind() != std::io::ErrorKind::NotFound => e.into(),
+        _ => input(field, e.to_string()),
+    })?;
+    let bad = |m: String| input(field, format!("{name}: {m}"));
+    let c = crate::io::state::provenance(&vtu)
+        .map_err(|e| bad(e.to_string()))?
+        .ok_or_else(|| bad("no ridgesim provenance (a summary with the ridge's config); only files ridgesim wrote can be a start".into()))?;
+    let d = crate::config::RidgeConfig::default();
+    let differs = |given: f64, default: f64, file: f64| given != default && given != file;
+    for (opt, given, default, file) in [
+        ("lambda", args.lambda, d.lambda, c.lambda),
+        ("dihedral", args.dihedral, d.dihedral_deg, c.dihedral_deg),
+        ("nu", args.nu, d.nu, c.nu),
+        ("nu-b", args.nu_b, d.nu_b, c.nu_b),
+    ] {
+        if differs(given, default, file) {
+            return Err(input(opt, format!("got {given}, but the --{field} file's ridge has {file}; drop --{opt} or pass the file's value")));
+        }
+    }
+    if args.flanks != d.flanks && args.flanks != c.flanks {
+        return Err(input("flanks", format!("got {}, but the --{field} file's ridge has {} flanks", args.flanks.name(), c.flanks.name())));
+    }
+    if let Some(r) = args.resolution
+        && r != c.resolution
+    {
+        return Err(input("resolution", format!("got {r}, but the --{field} file's ridge has resolution {}", c.resolution)));
+    }
+    crate::io::state::ridge_state_from_vtu(&vtu, &c).map_err(|e| bad(e.to_string()))
+}

@@ -35,6 +35,11 @@ pub struct RelaxArgs {
     /// sharp fold), or both (relax from each, keep the lower certified minimum).
     #[arg(long, value_enum, default_value_t = Start::Outward)]
     pub start: Start,
+    /// Start from the state in FILE.vtu, a .vtu ridgesim wrote (sheet.vtu, a buckle state):
+    /// its ridge (λ, geometry, mesh) comes from the file's provenance; one minimisation, no
+    /// continuation. Not with --sweep.
+    #[arg(long, value_name = "FILE.vtu", conflicts_with_all = ["sweep", "no_continuation"])]
+    pub from: Option<PathBuf>,
     /// Relax directly from the start guess (no coarse-mesh or thickness continuation).
     #[arg(long)]
     pub no_continuation: bool,
@@ -90,9 +95,17 @@ pub fn run(a: RelaxArgs) -> Result<(), CliError> {
     if a.sweep {
         return run_sweep(&a, config, relaxation);
     }
+    let start = a.from.as_ref().map(|p| super::read_start("from", p, &a.ridge)).transpose()?;
     super::check_output_dir(&a.out)?;
-    let ridge = config.build()?;
-    let (m, error) = match a.threads.run(|| relaxation.run(&ridge))? {
+    let (ridge, q0) = match start {
+        Some((ridge, q0)) => (ridge, Some(q0)),
+        None => (config.build()?, None),
+    };
+    let result = a.threads.run(|| match &q0 {
+        Some(q0) => relaxation.from(&ridge, q0),
+        None => relaxation.run(&ridge),
+    })?;
+    let (m, error) = match result {
         Ok(m) => (m, None),
         Err(e) => (e.last_state().cloned().ok_or(e.to_string()).map_err(crate::Error::Failed)?, Some(e)),
     };
