@@ -115,6 +115,8 @@ fn relax_and_buckle_restart_from_a_written_state() {
     let r = json(&ridgesim(&["relax", "--from", sheet.to_str().unwrap(), "--quiet", "--json", "--out", again.to_str().unwrap()]));
     assert_eq!(r["config"], s["config"]);
     assert_eq!(r["converged"], true);
+    assert_eq!(r["start_file"], sheet.to_str().unwrap());
+    assert!(s["start_file"].is_null());
     assert!(r["iterations"].as_u64().unwrap() <= 1, "{}", r["iterations"]);
     let (a, b) = (r["energy"]["total"].as_f64().unwrap(), s["energy"]["total"].as_f64().unwrap());
     assert!((a - b).abs() <= 1e-10 * b, "{a} vs {b}");
@@ -124,4 +126,5 @@ fn relax_and_buckle_restart_from_a_written_state() {
     let e0 = r["rest"]["energy"].as_f64().unwrap();
     assert!((e0 - b).abs() <= 1e-9 * b, "{e0} vs {b}");
     assert_eq!(r["buckled"], true);
+    assert_eq!(r["start_file"], sheet.to_str().unwrap());
 }

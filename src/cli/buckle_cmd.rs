@@ -112,7 +112,8 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         write_path_series(&a, &mut ridge, &b)?;
     }
     // The summary last: it describes the files beside it.
-    write_json(&a.out.join("summary.json"), &b.summary)?;
+    let recorded = super::with_start(&b.summary, a.from.as_deref());
+    write_json(&a.out.join("summary.json"), &recorded)?;
     if !b.summary.buckled {
         return Err(crate::Error::Failed(format!(
             "the ridge did not buckle within {} load steps (last C_P = {:e}); the path was written to {}/path.csv",
@@ -121,7 +122,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
             a.out.display()
         )));
     }
-    if a.json { print_json(&b.summary) } else { print_buckle(&b.summary, &a.out) }
+    if a.json { print_json(&recorded) } else { print_buckle(&b.summary, &a.out) }
     Ok(())
 }
 

@@ -279,3 +279,13 @@ pub(crate) fn read_start(field: &str, path: &std::path::Path, args: &RidgeArgs) 
     }
     crate::io::state::ridge_state_from_vtu(&vtu, &c).map_err(|e| bad(e.to_string()))
 }
+
+/// A typed summary as JSON, with `start_file` (the `--from` file) added when there is one, so
+/// that the result records where it started.
+pub(crate) fn with_start(summary: &impl serde::Serialize, from: Option<&std::path::Path>) -> serde_json::Value {
+    let mut v = serde_json::to_value(summary).unwrap_or_default();
+    if let (Some(p), Some(map)) = (from, v.as_object_mut()) {
+        map.insert("start_file".into(), serde_json::Value::String(p.display().to_string()));
+    }
+    v
+}

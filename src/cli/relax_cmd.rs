@@ -111,10 +111,11 @@ pub fn run(a: RelaxArgs) -> Result<(), CliError> {
     };
     let summary = RelaxSummary::new(&ridge, &m, &relaxation);
     // The state first, the summary last: a summary always describes the sheet beside it.
-    a.output.write_vtu(&a.out.join("sheet.vtu"), &crate::io::state::state_vtu(&ridge, &m.q, &summary))?;
-    write_json(&a.out.join("summary.json"), &summary)?;
+    let recorded = super::with_start(&summary, a.from.as_deref());
+    a.output.write_vtu(&a.out.join("sheet.vtu"), &crate::io::state::state_vtu(&ridge, &m.q, &recorded))?;
+    write_json(&a.out.join("summary.json"), &recorded)?;
     if a.json {
-        print_json(&summary);
+        print_json(&recorded);
     } else {
         print_relax(&summary, &a.out);
     }
