@@ -52,7 +52,7 @@ fn bad_files(dir: &Path) -> Vec<(&'static str, PathBuf)> {
     std::fs::write(&empty, b"").unwrap();
     files.push(("empty", empty));
     let garbage = dir.join("garbage.vtu");
-    std::fs::write(&garbage, (0..4096u32).map(|i| (i * 2654435761u32 >> 24) as u8).collect::<Vec<u8>>()).unwrap();
+    std::fs::write(&garbage, (0..4096u32).map(|i| ((i.wrapping_mul(2654435761u32)) >> 24) as u8).collect::<Vec<u8>>()).unwrap();
     files.push(("binary garbage", garbage));
     let bytes = std::fs::read(&good).unwrap();
     let cut = dir.join("cut.vtu");

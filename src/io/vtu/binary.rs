@@ -190,7 +190,7 @@ pub(super) enum Numbers {
 /// Interpret `bytes` as values of type `t` (byte order of `layout`).
 pub(super) fn numbers(bytes: &[u8], t: &str, little: bool) -> Result<Numbers, String> {
     let size = type_size(t).ok_or_else(|| format!("unsupported type \"{t}\""))?;
-    if bytes.len() % size != 0 {
+    if !bytes.len().is_multiple_of(size) {
         return Err(format!("{} bytes is not a whole number of {t} values", bytes.len()));
     }
     let word = |c: &[u8]| -> [u8; 8] {
