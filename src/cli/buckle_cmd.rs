@@ -1,6 +1,6 @@
 //! `ridgesim buckle`: push on the vertices until the ridge buckles (docs/model.md §6–7).
 
-use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_file, write_json};
+use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_json};
 use crate::experiment::buckle::{BuckleSummary, Buckling, buckle, path_csv, set_load};
 use crate::load::{LoadSettings, LoadStep};
 use crate::solve::SolveSettings;
@@ -13,6 +13,16 @@ pub struct BuckleArgs {
     pub ridge: RidgeArgs,
     #[command(flatten)]
     pub threads: ThreadArgs,
+    #[command(flatten)]
+    pub output: super::OutputArgs,
+    /// Also write every load-path state (rest, then each load step) as path/step_NNNN.vtu and
+    /// the ParaView time series path.pvd over them (timestep = C_P; the rest state is 0).
+    #[arg(long)]
+    pub pvd: bool,
+    /// Start the load path from the state in FILE.vtu, a .vtu ridgesim wrote (relax's
+    /// sheet.vtu): its ridge (λ, geometry, mesh) comes from the file's provenance.
+    #[arg(long, value_name = "FILE.vtu")]
+    pub from: Option<PathBuf>,
     /// Output directory.
     #[arg(long, default_value = "out/buckle")]
     pub out: PathBuf,
@@ -87,9 +97,16 @@ impl BuckleArgs {
 pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
     let load = a.load_settings()?;
+    if a.shell && a.from.is_some() {
+        return Err(super::input("from", "a shell is made from the relaxed resting ridge: give --shell or --from, not both"));
+    }
+    let from = a.from.as_ref().map(|p| super::read_start("from", p, &a.ridge)).transpose()?;
     super::check_output_dir(&a.out)?;
-    let mut ridge = config.build()?;
     // LoadRun adds the seeded imperfection of `load` to the start itself.
+    let (mut ridge, from_q) = match from {
+        Some((ridge, q)) => (ridge, Some(q)),
+        None => (config.build()?, None),
+    };
     let (start, load) = if a.shell {
         let relaxation = crate::solve::relax::Relaxation {
             start: a.start,
@@ -99,9 +116,10 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         let (q, scale) = a.threads.run(|| crate::experiment::buckle::make_shell(&mut ridge, &relaxation))??;
         (q, LoadSettings { energy_scale: Some(scale), ..load })
     } else {
-        let q = match a.start {
-            Start::Sharp => vec![0.0; ridge.model.n_dofs()],
-            _ => ridge.rest_guess(),
+        let q = match (from_q, a.start) {
+            (Some(q), _) => q,
+            (None, Start::Sharp) => vec![0.0; ridge.model.n_dofs()],
+            (None, _) => ridge.rest_guess(),
         };
         (q, load)
     };
@@ -115,10 +133,15 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     let mut b = a.threads.run(|| buckle(&mut ridge, &start, solve, load, &a.at_delta, &mut on_step))??;
     b.summary.start = Some(a.start);
     bar.finish_and_clear();
-    write_file(&a.out.join("path.csv"), &path_csv(&b.path, load.modes))?;
+    let context = serde_json::json!({ "config": b.summary.config, "load": b.summary.load_settings });
+    super::write_csv(&a.out.join("path.csv"), &path_csv(&b.path, load.modes), &context)?;
     write_states(&a, &mut ridge, &b)?;
+    if a.pvd {
+        write_path_series(&a, &mut ridge, &b)?;
+    }
     // The summary last: it describes the files beside it.
-    write_json(&a.out.join("summary.json"), &b.summary)?;
+    let recorded = super::with_start(&b.summary, a.from.as_deref());
+    write_json(&a.out.join("summary.json"), &recorded)?;
     if !b.summary.buckled {
         return Err(crate::Error::Failed(format!(
             "the ridge did not buckle within {} load steps (last C_P = {:e}); the path was written to {}/path.csv",
@@ -127,7 +150,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
             a.out.display()
         )));
     }
-    if a.json { print_json(&b.summary) } else { print_buckle(&b.summary, &a.out) }
+    if a.json { print_json(&recorded) } else { print_buckle(&b.summary, &a.out) }
     Ok(())
 }
 
@@ -136,11 +159,30 @@ fn write_states(a: &BuckleArgs, ridge: &mut crate::config::Ridge, b: &Buckling) 
     let meta = serde_json::json!({ "ridgesim_version": crate::VERSION, "config": b.summary.config, "load": b.summary.load_settings });
     for s in &b.states {
         set_load(ridge, s.step.load);
-        crate::io::state::write_state_vtu(&a.out.join(format!("{}.vtu", s.name)), ridge, &s.step.q, &meta)?;
-        write_file(&a.out.join(format!("profile_{}.csv", s.name)), &s.profile.ridge_csv())?;
-        write_file(&a.out.join(format!("bisector_{}.csv", s.name)), &s.profile.bisector_csv())?;
+        a.output.write_vtu(&a.out.join(format!("{}.vtu", s.name)), &crate::io::state::state_vtu(ridge, &s.step.q, &meta))?;
+        let context = serde_json::json!({ "config": b.summary.config, "state": s.name, "load_cp": s.step.load, "delta": s.step.delta });
+        super::write_csv(&a.out.join(format!("profile_{}.csv", s.name)), &s.profile.ridge_csv(), &context)?;
+        super::write_csv(&a.out.join(format!("bisector_{}.csv", s.name)), &s.profile.bisector_csv(), &context)?;
     }
     Ok(())
+}
+
+/// With --pvd: every load-path state as path/step_NNNN.vtu (0000 = rest) and path.pvd over
+/// them, timestep = C_P.
+fn write_path_series(a: &BuckleArgs, ridge: &mut crate::config::Ridge, b: &Buckling) -> Result<(), CliError> {
+    let mut entries = Vec::new();
+    for (k, step) in std::iter::once(&b.path.rest).chain(&b.path.steps).enumerate() {
+        set_load(ridge, step.load);
+        let file = format!("path/step_{k:04}.vtu");
+        let meta = serde_json::json!({
+            "ridgesim_version": crate::VERSION, "config": b.summary.config, "load": b.summary.load_settings,
+            "step": k, "load_cp": step.load, "delta": step.delta, "stable": step.stable, "buckled": step.buckled,
+        });
+        a.output.write_vtu(&a.out.join(&file), &crate::io::state::state_vtu(ridge, &step.q, &meta))?;
+        entries.push(crate::io::pvd::PvdEntry { timestep: step.load, file });
+    }
+    let path = a.out.join("path.pvd");
+    crate::io::pvd::write_pvd(&path, &entries).map_err(|e| crate::Error::io(&path, e))
 }
 
 fn print_buckle(s: &BuckleSummary, out: &std::path::Path) {

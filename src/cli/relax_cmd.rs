@@ -1,6 +1,6 @@
 //! `ridgesim relax`: the resting ridge, certified (docs/model.md §5), and the resting-ridge study.
 
-use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_file, write_json};
+use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_json};
 use crate::experiment::relax::RelaxSummary;
 use crate::experiment::sweep::{self, SweepEvent, SweepSummary};
 use crate::solve::relax::{Continuation, Relaxation, Start};
@@ -16,6 +16,8 @@ pub struct RelaxArgs {
     pub ridge: RidgeArgs,
     #[command(flatten)]
     pub threads: ThreadArgs,
+    #[command(flatten)]
+    pub output: super::OutputArgs,
     /// Minimiser: newton (certified line-search Newton), trust (certified trust-region Newton),
     /// cg or lbfgs (the baselines, the paper's method; certified afterwards).
     #[arg(long, value_enum, default_value_t = Method::Newton)]
@@ -33,6 +35,11 @@ pub struct RelaxArgs {
     /// sharp fold), or both (relax from each, keep the lower certified minimum).
     #[arg(long, value_enum, default_value_t = Start::Outward)]
     pub start: Start,
+    /// Start from the state in FILE.vtu, a .vtu ridgesim wrote (sheet.vtu, a buckle state):
+    /// its ridge (λ, geometry, mesh) comes from the file's provenance; one minimisation, no
+    /// continuation. Not with --sweep.
+    #[arg(long, value_name = "FILE.vtu", conflicts_with_all = ["sweep", "no_continuation"])]
+    pub from: Option<PathBuf>,
     /// Relax directly from the start guess (no coarse-mesh or thickness continuation).
     #[arg(long)]
     pub no_continuation: bool,
@@ -88,18 +95,27 @@ pub fn run(a: RelaxArgs) -> Result<(), CliError> {
     if a.sweep {
         return run_sweep(&a, config, relaxation);
     }
+    let start = a.from.as_ref().map(|p| super::read_start("from", p, &a.ridge)).transpose()?;
     super::check_output_dir(&a.out)?;
-    let ridge = config.build()?;
-    let (m, error) = match a.threads.run(|| relaxation.run(&ridge))? {
+    let (ridge, q0) = match start {
+        Some((ridge, q0)) => (ridge, Some(q0)),
+        None => (config.build()?, None),
+    };
+    let result = a.threads.run(|| match &q0 {
+        Some(q0) => relaxation.from(&ridge, q0),
+        None => relaxation.run(&ridge),
+    })?;
+    let (m, error) = match result {
         Ok(m) => (m, None),
         Err(e) => (e.last_state().cloned().ok_or(e.to_string()).map_err(crate::Error::Failed)?, Some(e)),
     };
     let summary = RelaxSummary::new(&ridge, &m, &relaxation);
     // The state first, the summary last: a summary always describes the sheet beside it.
-    crate::io::state::write_state_vtu(&a.out.join("sheet.vtu"), &ridge, &m.q, &summary)?;
-    write_json(&a.out.join("summary.json"), &summary)?;
+    let recorded = super::with_start(&summary, a.from.as_deref());
+    a.output.write_vtu(&a.out.join("sheet.vtu"), &crate::io::state::state_vtu(&ridge, &m.q, &recorded))?;
+    write_json(&a.out.join("summary.json"), &recorded)?;
     if a.json {
-        print_json(&summary);
+        print_json(&recorded);
     } else {
         print_relax(&summary, &a.out);
     }
@@ -144,7 +160,7 @@ fn run_sweep(a: &RelaxArgs, base: crate::config::RidgeConfig, relaxation: Relaxa
     let earlier: Option<SweepSummary> = if a.resume { read_earlier(&json_path)? } else { None };
     let show = !a.quiet && !a.json;
     let mut on_row = |s: &SweepSummary, event: SweepEvent| -> Result<(), CliError> {
-        write_file(&a.out.join("sweep.csv"), &s.csv())?;
+        super::write_csv(&a.out.join("sweep.csv"), &s.csv(), &serde_json::json!({ "config": base, "solver": relaxation }))?;
         write_json(&json_path, s)?;
         match event {
             SweepEvent::Resumed(r) if show => eprintln!("  λ = {:.3e}: resumed from {}", r.lambda, json_path.display()),
