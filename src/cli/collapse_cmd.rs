@@ -1,7 +1,7 @@
 //! `ridgesim collapse`: the bisector curvature profiles of several thicknesses at equal
 //! Δ·λ^{−2/3}, rescaled (C_⊥·λ^{1/3} against v·λ^{−1/3}), and how well they collapse.
 
-use super::{CliError, RidgeArgs, ThreadArgs, print_json, write_file, write_json};
+use super::{CliError, RidgeArgs, ThreadArgs, print_json, write_csv, write_json};
 use crate::config::RidgeConfig;
 use crate::experiment::{CollapseRun, collapse};
 use crate::load::LoadSettings;
@@ -61,7 +61,8 @@ pub fn run(a: CollapseArgs) -> Result<(), CliError> {
     let (load, solve) = (LoadSettings::default(), SolveSettings { threads: a.threads.count(), ..Default::default() });
     let result = a.threads.run(|| collapse(&base, &a.lambdas, &a.scaled, &load, &solve, a.v_min, a.v_max, &mut on_run))??;
     let summary = result.summary(&base, &a.lambdas, &a.scaled, &load, t0.elapsed().as_secs_f64());
-    write_file(&a.out.join("collapse.csv"), &result.csv())?;
+    let context = serde_json::json!({ "config": base, "lambdas": a.lambdas, "scaled": a.scaled, "load_settings": load });
+    write_csv(&a.out.join("collapse.csv"), &result.csv(), &context)?;
     write_json(&a.out.join("summary.json"), &summary)?;
     if a.json {
         print_json(&summary);
