@@ -43,6 +43,7 @@ pub mod parallel;
 mod rng;
 pub mod sheet;
 pub mod solve;
+pub mod study;
 pub mod theory;
 pub mod vec3;
 

@@ -5,10 +5,12 @@
 mod bench;
 mod buckle_cmd;
 mod collapse_cmd;
+mod collect_cmd;
 mod energy_cmd;
 mod mesh_cmd;
 mod modes_cmd;
 mod relax_cmd;
+mod sweep_cmd;
 mod theory_cmd;
 
 use clap::{Parser, Subcommand};
@@ -55,6 +57,11 @@ pub enum Command {
     /// Benchmarks: assembly (1 and 2 threads side by side), or with --solvers Newton vs CG / L-BFGS,
     /// or with --modes shift-invert normal modes vs LOBPCG.
     Bench(bench::BenchArgs),
+    /// Run a study plan (TOML) into a resumable results store: all cases, one shard, or print a
+    /// SLURM job-array script with --slurm.
+    Sweep(sweep_cmd::SweepArgs),
+    /// Merge a results store into one table (CSV and JSON), one row per case.
+    Collect(collect_cmd::CollectArgs),
 }
 
 /// What a command can fail with: the library's error, whose class decides the exit code.
@@ -87,6 +94,8 @@ pub fn main() -> ExitCode {
         Command::Collapse(a) => collapse_cmd::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Theory(a) => theory_cmd::run(a),
+        Command::Sweep(a) => sweep_cmd::run(a),
+        Command::Collect(a) => collect_cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
