@@ -61,8 +61,10 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
     let shard = a.shard.unwrap_or(Shard::ALL);
     let threads = a.threads.count();
     let tty = !a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    // The bar counts the cases to compute (finished ones leave it, so the ETA is of real work).
     let bar = if tty {
-        let b = indicatif::ProgressBar::new(0);
+        let b = indicatif::ProgressBar::new((0..n_cases).filter(|&k| shard.owns(k)).count() as u64);
+        b.enable_steady_tick(std::time::Duration::from_secs(1));
         b.set_style(
             indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} cases  {elapsed_precise} elapsed, ETA {eta_precise}  {msg}")
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
@@ -84,7 +86,7 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
         if a.quiet {
             return;
         }
-        bar.set_length(p.total as u64);
+        let skipped = matches!(e, CaseEvent::Skipped(_));
         let line = match e {
             CaseEvent::Skipped(r) => format!("[{}/{}] {} finished earlier: {}", p.done, p.total, case_label(r), outcome(r)),
             CaseEvent::Computed(r) => {
@@ -93,7 +95,11 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
             CaseEvent::Failed(c, hash, err) => format!("[{}/{}] case {} {hash} FAILED: {err}", p.done, p.total, c.index),
         };
         if tty {
-            bar.set_position(p.done as u64);
+            if skipped {
+                bar.set_length(bar.length().unwrap_or(1).saturating_sub(1));
+            } else {
+                bar.inc(1);
+            }
             bar.println(&line);
         } else {
             eprintln!("{line}");

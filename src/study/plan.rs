@@ -414,7 +414,16 @@ fn distinct<T: PartialEq + std::fmt::Debug>(field: &str, values: &[T]) -> Result
 impl Plan {
     /// Parse a plan (unknown keys are errors), then validate it.
     pub fn from_toml(text: &str) -> Result<Plan, InputError> {
-        let plan: Plan = toml::from_str(text).map_err(|e| InputError::new("plan", e.to_string().trim_end().to_string()))?;
+        let plan: Plan = toml::from_str(text).map_err(|e| {
+            // One line: where, then what (toml's own rendering spans several lines).
+            let place = e.span().map_or(String::new(), |s| {
+                let before = &text[..s.start.min(text.len())];
+                let line = before.matches('\n').count() + 1;
+                let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+                format!("line {line}, column {column}: ")
+            });
+            InputError::new("plan", format!("{place}{}", e.message().trim_end().replace('\n', " ")))
+        })?;
         plan.validate()?;
         Ok(plan)
     }
