@@ -51,6 +51,9 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
     requires(!a.slurm && a.cpus.is_some(), "cpus", "--slurm")?;
     requires(!a.slurm && a.tasks.is_some(), "tasks", "--slurm")?;
     if a.slurm {
+        if a.threads.threads.is_some() {
+            return Err(input("threads", "with --slurm each task runs with --cpus threads; drop --threads"));
+        }
         if a.shard.is_some() {
             return Err(input("shard", "the job array chooses the shards; drop --shard with --slurm"));
         }

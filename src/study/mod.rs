@@ -64,10 +64,10 @@ pub struct SweepReport {
 
 /// Run this shard's cases of `plan` into `store`, with `threads` threads per case: finished
 /// cases (same configuration, `summary.json` present) are skipped, the others computed in the
-/// plan's order, each written last-file-summary so that a killed run loses at most the case in
-/// progress. Before any computation: the plan is validated, every case directory of this shard
-/// is checked against its configuration, and `study.json` (and `plan_text` as `plan.toml`) is
-/// written. A case that fails is recorded and the sweep goes on; an I/O failure stops it.
+/// plan's order, each with its summary written last so that a killed run loses at most the case
+/// in progress. Before any computation: the plan is validated, every case directory of this
+/// shard is checked against its configuration and cleaned of stray `*.tmp.*` files, and
+/// `study.json` (and `plan_text` as `plan.toml`) is written. A case that fails is recorded and the sweep goes on; an I/O failure stops it.
 pub fn sweep(
     plan: &Plan,
     plan_text: Option<&str>,
@@ -80,6 +80,11 @@ pub fn sweep(
     let mine: Vec<(&Case, String)> = cases.iter().filter(|c| shard.owns(c.index)).map(|c| (c, store::case_hash(&c.config))).collect();
     for (c, hash) in &mine {
         store.check(hash, &c.config)?;
+    }
+    // Interrupted writes of an earlier run of this shard (its cases only: other shards may be
+    // writing theirs right now).
+    for (_, hash) in &mine {
+        store.clean_tmp(hash)?;
     }
     store.write_index(&plan.label(), plan.protocol.name(), &cases, plan_text)?;
     let mut report = SweepReport { cases: cases.len(), in_shard: mine.len(), ..Default::default() };

@@ -141,11 +141,20 @@ impl Store {
             cases: cases.iter().map(|c| StudyCase { index: c.index, hash: case_hash(&c.config), config: c.config.clone() }).collect(),
         };
         std::fs::create_dir_all(self.dir.join("cases")).map_err(io(&self.dir))?;
+        // Written only when they change: the shards of one plan (array tasks started together,
+        // perhaps on several hosts sharing the file system) find them written already.
+        let unchanged = |p: &Path, bytes: &[u8]| std::fs::read(p).is_ok_and(|old| old == bytes);
         if let Some(text) = plan_text {
             let p = self.dir.join("plan.toml");
+            if !unchanged(&p, text.as_bytes()) {
+                crate::io::write_atomic(&p, text.as_bytes()).map_err(io(&p))?;
+            }
+        }
+        let p = self.index_path();
+        let text = serde_json::to_string_pretty(&index).map_err(|e| crate::Error::Failed(format!("{}: {e}", p.display())))?;
+        if !unchanged(&p, text.as_bytes()) {
             crate::io::write_atomic(&p, text.as_bytes()).map_err(io(&p))?;
         }
-        write_json(&self.index_path(), &index)?;
         Ok(index)
     }
 
