@@ -1,0 +1,512 @@
+//! The benchmarks behind `ridgesim bench`, each returning a typed, serialisable result: assembly
+//! timings at several thread counts ([`assembly`]), Newton against the CG / L-BFGS baselines to
+//! the same gradient norm ([`solvers`], issue 3), shift-invert normal modes against LOBPCG
+//! ([`modes`], issue 5) and Newton's LDLᵀ with AMD against nested dissection ([`factor`],
+//! issue 10). Speed is measured here, not in tests (BENCHMARKS.md records the numbers).
+
+use crate::Error;
+use crate::config::RidgeConfig;
+use crate::energy::HessianKind;
+use crate::error::InputError;
+use crate::modes::Metric;
+use crate::solve::Method;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Assembly timings at one thread count, each the best of the repetitions.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AssemblyTiming {
+    /// Threads in rayon's pool.
+    pub threads: usize,
+    /// Energy alone, in seconds.
+    pub energy_s: f64,
+    /// Energy and gradient, in seconds.
+    pub energy_gradient_s: f64,
+    /// Energy, gradient and exact Hessian, in seconds.
+    pub energy_gradient_hessian_s: f64,
+}
+
+/// The result of [`assembly`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AssemblyBench {
+    /// The ridgesim version.
+    pub ridgesim_version: String,
+    /// The ridge.
+    pub config: RidgeConfig,
+    /// Mesh nodes.
+    pub nodes: usize,
+    /// Mesh triangles.
+    pub triangles: usize,
+    /// Degrees of freedom.
+    pub dofs: usize,
+    /// Non-zeros of the Hessian pattern.
+    pub hessian_nnz: usize,
+    /// Colours of the assembly colouring.
+    pub colors: usize,
+    /// Building the ridge (mesh, sheet, model), in seconds.
+    pub setup_s: f64,
+    /// One row per thread count, in the order asked for.
+    pub timings: Vec<AssemblyTiming>,
+}
+
+/// One minimiser's run in [`solvers`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SolverRun {
+    /// The minimiser.
+    pub method: Method,
+    /// Wall-clock time in seconds.
+    pub seconds: f64,
+    /// Iterations.
+    pub iterations: usize,
+    /// Final reduced gradient norm (κ/X).
+    pub gradient_norm: f64,
+    /// Final total energy (κ).
+    pub energy: f64,
+    /// Whether it reached the target gradient norm within the time limit.
+    pub converged: bool,
+    /// Newton only: whether the minimum is certified stable.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stable: Option<bool>,
+    /// Baselines only: this run's time over Newton's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub speedup_of_newton: Option<f64>,
+}
+
+/// The result of [`solvers`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SolverBench {
+    /// The ridgesim version.
+    pub ridgesim_version: String,
+    /// The ridge.
+    pub config: RidgeConfig,
+    /// Mesh nodes.
+    pub nodes: usize,
+    /// The gradient norm every baseline runs to: Newton's final one (at least the default
+    /// tolerance).
+    pub target_gradient_norm: f64,
+    /// Wall-clock limit per baseline run, in seconds.
+    pub time_limit_s: f64,
+    /// Newton first, then the baselines in the order asked for.
+    pub runs: Vec<SolverRun>,
+}
+
+/// The shift-invert Krylov–Schur run of [`modes`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ShiftInvertRun {
+    /// Wall-clock time in seconds.
+    pub seconds: f64,
+    /// Time spent factorising, in seconds.
+    pub factor_seconds: f64,
+    /// LDLᵀ factorisations.
+    pub factorizations: usize,
+    /// Solves with the factor.
+    pub solves: usize,
+    /// The shift.
+    pub shift: f64,
+    /// The inertia certificate (bound, number of eigenvalues below it), if any.
+    pub certificate: Option<(f64, usize)>,
+    /// The eigenvalues, ascending.
+    pub eigenvalues: Vec<f64>,
+    /// max ‖Av − λv‖ / |λ|.
+    pub max_relative_residual: f64,
+}
+
+/// The LOBPCG baseline run of [`modes`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LobpcgRun {
+    /// The method, `lobpcg (Jacobi)`.
+    pub method: String,
+    /// Wall-clock time in seconds.
+    pub seconds: f64,
+    /// Its wall-clock limit in seconds.
+    pub time_limit_s: f64,
+    /// Iterations.
+    pub iterations: usize,
+    /// Products with the Hessian.
+    pub products: usize,
+    /// Eigenpairs converged by the residual test.
+    pub converged_by_residual: usize,
+    /// The Ritz values at the stop, ascending.
+    pub eigenvalues: Vec<f64>,
+    /// max |λ − λ_si| / |λ_si| against shift-invert.
+    pub max_relative_eigenvalue_error: f64,
+    /// max ‖Av − λv‖ / |λ|.
+    pub max_relative_residual: f64,
+    /// First time at which every Ritz value was within 1e-3 of shift-invert's (none: never).
+    #[serde(rename = "seconds_to_1e-3")]
+    pub seconds_to_1e_3: Option<f64>,
+    /// First time at which every Ritz value was within 1e-6 of shift-invert's (none: never).
+    #[serde(rename = "seconds_to_1e-6")]
+    pub seconds_to_1e_6: Option<f64>,
+}
+
+/// The result of [`modes`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ModesBench {
+    /// The ridgesim version.
+    pub ridgesim_version: String,
+    /// The ridge.
+    pub config: RidgeConfig,
+    /// Mesh nodes.
+    pub nodes: usize,
+    /// Degrees of freedom.
+    pub dofs: usize,
+    /// Non-zeros of the Hessian pattern.
+    pub hessian_nnz: usize,
+    /// Threads of the eigensolvers.
+    pub threads: usize,
+    /// Number of modes.
+    pub count: usize,
+    /// The eigenproblem.
+    pub metric: Metric,
+    /// Relaxing to the equilibrium (Newton), in seconds.
+    pub relax_s: f64,
+    /// Assembling the exact Hessian there, in seconds.
+    pub hessian_assembly_s: f64,
+    /// The nested-dissection ordering, in seconds.
+    pub ordering_s: f64,
+    /// Shift-invert Krylov–Schur.
+    pub shift_invert: ShiftInvertRun,
+    /// The baseline without shift-invert.
+    pub baseline: LobpcgRun,
+    /// LOBPCG's time to 1e-6 over shift-invert's time (none: LOBPCG never got there).
+    #[serde(rename = "speedup_to_1e-6")]
+    pub speedup_to_1e_6: Option<f64>,
+}
+
+/// Symbolic analysis and numeric factorisation with one ordering (medians).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OrderingTiming {
+    /// Ordering and symbolic analysis, in seconds.
+    pub analyse_s: f64,
+    /// Numeric LDLᵀ, in seconds.
+    pub factor_s: f64,
+    /// Non-zeros of the factor L.
+    pub factor_nnz: usize,
+}
+
+/// Both orderings at one thread count.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FactorTiming {
+    /// Threads (rayon's pool and faer's parallelism).
+    pub threads: usize,
+    /// faer's approximate minimum degree.
+    pub amd: OrderingTiming,
+    /// The mesh's nested dissection.
+    pub nested_dissection: OrderingTiming,
+}
+
+/// The result of [`factor`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FactorBench {
+    /// The ridgesim version.
+    pub ridgesim_version: String,
+    /// The ridge.
+    pub config: RidgeConfig,
+    /// Mesh nodes.
+    pub nodes: usize,
+    /// Degrees of freedom.
+    pub dofs: usize,
+    /// Non-zeros of the Hessian pattern.
+    pub hessian_nnz: usize,
+    /// Repetitions per timing (the median is reported).
+    pub repeat: usize,
+    /// One row per thread count, in the order asked for.
+    pub timings: Vec<FactorTiming>,
+}
+
+/// Run `f` on a pool of `threads` threads; a zero count is bad input naming `threads`.
+fn pooled<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> Result<R, Error> {
+    crate::parallel::with_threads(threads, f).map_err(|e| match e {
+        crate::parallel::ThreadPoolError::Zero => Error::Input(InputError::new("threads", "got 0, allowed 1 ≤ threads ≤ 256")),
+        e => Error::Failed(e.to_string()),
+    })
+}
+
+/// The least of `repeat` (at least one) wall-clock timings of `f`, in seconds.
+fn best<F: FnMut()>(repeat: usize, mut f: F) -> f64 {
+    (0..repeat.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The median (upper one for an even count); NaN for none.
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+}
+
+/// First time in a LOBPCG history at which every Ritz value is within `rel` of the reference.
+fn time_to_accuracy(history: &[(f64, Vec<f64>)], reference: &[f64], rel: f64) -> Option<f64> {
+    history.iter().find(|(_, v)| v.iter().zip(reference).all(|(a, b)| (a - b).abs() <= rel * b.abs())).map(|(t, _)| *t)
+}
+
+/// Energy, energy + gradient and energy + gradient + exact Hessian assembly at each thread count
+/// (best of `repeat`, at least one), at the sharp fold with a small deterministic perturbation;
+/// building the ridge is timed as `setup_s`.
+///
+/// # Errors
+/// A configuration that cannot be built, a thread count of 0 (bad input), a pool that cannot
+/// start.
+pub fn assembly(config: &RidgeConfig, threads: &[usize], repeat: usize) -> Result<AssemblyBench, Error> {
+    let t0 = Instant::now();
+    let ridge = config.build()?;
+    let setup_s = t0.elapsed().as_secs_f64();
+    let model = &ridge.model;
+    let n = model.n_dofs();
+    // A generic configuration: the sharp fold with a small deterministic perturbation.
+    let q: Vec<f64> = (0..n).map(|i| 1e-4 * ((i as f64 * 0.618).sin())).collect();
+    let mut timings = Vec::new();
+    for &n_threads in threads {
+        timings.push(pooled(n_threads, || {
+            let mut g = vec![0.0; n];
+            let mut h = vec![0.0; model.pattern().nnz()];
+            let energy_s = best(repeat, || {
+                std::hint::black_box(model.energies(&q));
+            });
+            let energy_gradient_s = best(repeat, || {
+                std::hint::black_box(model.energy_gradient(&q, &mut g));
+            });
+            let energy_gradient_hessian_s = best(repeat, || {
+                std::hint::black_box(model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Exact));
+            });
+            AssemblyTiming { threads: n_threads, energy_s, energy_gradient_s, energy_gradient_hessian_s }
+        })?);
+    }
+    Ok(AssemblyBench {
+        ridgesim_version: crate::VERSION.to_string(),
+        config: *config,
+        nodes: model.sheet().n_nodes(),
+        triangles: model.sheet().mesh.triangles.len(),
+        dofs: n,
+        hessian_nnz: model.pattern().nnz(),
+        colors: model.pattern().colors.len(),
+        setup_s,
+        timings,
+    })
+}
+
+/// Relax with Newton from the rest guess, then run each baseline from the same start to
+/// Newton's final gradient norm (at least the default tolerance), each up to `time_limit`
+/// seconds; a baseline stopped early is reported with its last state, not converged.
+///
+/// # Errors
+/// A configuration that cannot be built, a `time_limit` that is not positive (bad input),
+/// Newton failing, a baseline failing without a state to report.
+pub fn solvers(config: &RidgeConfig, baselines: &[Method], time_limit: f64) -> Result<SolverBench, Error> {
+    use crate::solve::SolveSettings;
+    crate::error::positive("time-limit", time_limit)?;
+    let ridge = config.build()?;
+    let q0 = ridge.rest_guess();
+    let newton = crate::solve::newton::minimize(&ridge.model, &q0, &SolveSettings::default(), &Default::default())
+        .map_err(|e| Error::Failed(format!("newton: {e}")))?;
+    let target = newton.gradient_norm.max(SolveSettings::default().tolerance);
+    let mut runs = vec![SolverRun {
+        method: Method::Newton,
+        seconds: newton.seconds,
+        iterations: newton.iterations,
+        gradient_norm: newton.gradient_norm,
+        energy: newton.energies.total,
+        converged: true,
+        stable: Some(newton.stable),
+        speedup_of_newton: None,
+    }];
+    for &method in baselines {
+        let settings = SolveSettings { tolerance: target, max_iterations: usize::MAX, time_limit, ..Default::default() };
+        let (m, converged) = match crate::solve::baseline(&ridge.model, &q0, &settings, method) {
+            Ok(m) => (m, true),
+            Err(e) => match e.last_state() {
+                Some(s) => (s.clone(), false),
+                None => return Err(Error::Failed(format!("{method:?}: {e}"))),
+            },
+        };
+        runs.push(SolverRun {
+            method,
+            seconds: m.seconds,
+            iterations: m.iterations,
+            gradient_norm: m.gradient_norm,
+            energy: m.energies.total,
+            converged,
+            stable: None,
+            speedup_of_newton: Some(m.seconds / newton.seconds),
+        });
+    }
+    Ok(SolverBench {
+        ridgesim_version: crate::VERSION.to_string(),
+        config: *config,
+        nodes: ridge.model.sheet().n_nodes(),
+        target_gradient_norm: target,
+        time_limit_s: time_limit,
+        runs,
+    })
+}
+
+/// Relax with Newton, then the `count` lowest normal modes of the exact Hessian there by
+/// shift-invert Krylov–Schur and by Jacobi-preconditioned block LOBPCG (tolerance 1e-6, up to
+/// `time_limit` seconds), both with the mesh's nested-dissection ordering; LOBPCG's times to
+/// 1e-3 and 1e-6 of shift-invert's eigenvalues come from its history.
+///
+/// # Errors
+/// A configuration that cannot be built, a `time_limit` that is not positive or a `count`
+/// outside 1..=200 (bad input), Newton or an eigensolver failing.
+pub fn modes(config: &RidgeConfig, count: usize, metric: Metric, time_limit: f64) -> Result<ModesBench, Error> {
+    use crate::modes::{EigenMethod, ModeSettings, lowest_modes_ordered};
+    use crate::solve::SolveSettings;
+    use crate::solve::ordering::nested_dissection;
+    crate::error::positive("time-limit", time_limit)?;
+    if !(1..=200).contains(&count) {
+        return Err(InputError::new("count", format!("got {count}, allowed 1 ≤ count ≤ 200")).into());
+    }
+    let ridge = config.build()?;
+    let model = &ridge.model;
+    let relax = crate::solve::newton::minimize(model, &ridge.rest_guess(), &SolveSettings::default(), &Default::default())
+        .map_err(|e| Error::Failed(format!("newton: {e}")))?;
+    let t = Instant::now();
+    let h = model.hessian(&relax.q, HessianKind::Exact);
+    let hessian_assembly_s = t.elapsed().as_secs_f64();
+    let mass = (metric == Metric::Mass).then(|| crate::modes::dof_mass(model));
+    let base = ModeSettings { count, metric, ..Default::default() };
+    let t = Instant::now();
+    let order = nested_dissection(model);
+    let ordering_s = t.elapsed().as_secs_f64();
+    let failed = |e: crate::modes::ModeError| Error::Failed(e.to_string());
+    let si = lowest_modes_ordered(h.as_ref(), mass.as_deref(), Some(&order), &base).map_err(failed)?;
+    let lob_settings = ModeSettings { method: EigenMethod::Lobpcg, tolerance: 1e-6, time_limit, ..base };
+    let lob = lowest_modes_ordered(h.as_ref(), mass.as_deref(), Some(&order), &lob_settings).map_err(failed)?;
+    let max_error = lob.eigenvalues.iter().zip(&si.eigenvalues).map(|(a, b)| (a - b).abs() / b.abs()).fold(0.0, f64::max);
+    let t6 = time_to_accuracy(&lob.history, &si.eigenvalues, 1e-6);
+    let t3 = time_to_accuracy(&lob.history, &si.eigenvalues, 1e-3);
+    let rel_res =
+        |m: &crate::modes::Modes| m.residuals.iter().zip(&m.eigenvalues).map(|(r, l)| r / l.abs().max(1e-300)).fold(0.0, f64::max);
+    Ok(ModesBench {
+        ridgesim_version: crate::VERSION.to_string(),
+        config: *config,
+        nodes: model.sheet().n_nodes(),
+        dofs: model.n_dofs(),
+        hessian_nnz: model.pattern().nnz(),
+        threads: base.threads,
+        count,
+        metric,
+        relax_s: relax.seconds,
+        hessian_assembly_s,
+        ordering_s,
+        shift_invert: ShiftInvertRun {
+            seconds: si.seconds,
+            factor_seconds: si.factor_seconds,
+            factorizations: si.factorizations,
+            solves: si.applications,
+            shift: si.shift,
+            certificate: si.certificate,
+            max_relative_residual: rel_res(&si),
+            eigenvalues: si.eigenvalues,
+        },
+        baseline: LobpcgRun {
+            method: "lobpcg (Jacobi)".to_string(),
+            seconds: lob.seconds,
+            time_limit_s: time_limit,
+            iterations: lob.iterations,
+            products: lob.applications,
+            converged_by_residual: lob.converged,
+            max_relative_eigenvalue_error: max_error,
+            max_relative_residual: rel_res(&lob),
+            eigenvalues: lob.eigenvalues,
+            seconds_to_1e_3: t3,
+            seconds_to_1e_6: t6,
+        },
+        speedup_to_1e_6: t6.map(|t| t / si.seconds),
+    })
+}
+
+/// Newton's factorisation of the projected Hessian at the rest guess (shifted by 1e-8 of the
+/// diagonal scale): symbolic analysis + numeric LDLᵀ with faer's AMD and with the mesh's nested
+/// dissection, alternating, `repeat` times each (at least once), medians, at each thread count.
+///
+/// # Errors
+/// A configuration that cannot be built, a thread count of 0 (bad input), a pool that cannot
+/// start, a factorisation failing.
+pub fn factor(config: &RidgeConfig, threads: &[usize], repeat: usize) -> Result<FactorBench, Error> {
+    use crate::solve::ldlt::{LdltError, SparseLdlt};
+    use crate::solve::ordering::nested_dissection;
+    let ridge = config.build()?;
+    let model = &ridge.model;
+    let q = ridge.rest_guess();
+    let mut g = vec![0.0; model.n_dofs()];
+    let mut h = vec![0.0; model.pattern().nnz()];
+    model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Projected);
+    let scale = crate::solve::newton::diagonal_scale(model, &h);
+    let fail = |e: LdltError| Error::Failed(e.to_string());
+    let mut timings = Vec::new();
+    for &n_threads in threads {
+        let par = if n_threads > 1 { faer::Par::rayon(n_threads) } else { faer::Par::Seq };
+        let mut t_analyse = [Vec::new(), Vec::new()];
+        let mut t_factor = [Vec::new(), Vec::new()];
+        let mut fill = [0usize; 2];
+        pooled(n_threads, || -> Result<(), Error> {
+            for _ in 0..repeat.max(1) {
+                for (k, nd) in [false, true].into_iter().enumerate() {
+                    let t = Instant::now();
+                    let order = nd.then(|| nested_dissection(model));
+                    let mut ldlt = SparseLdlt::analyse_ordered(model.pattern().symbolic_ref(), order.as_deref()).map_err(fail)?;
+                    t_analyse[k].push(t.elapsed().as_secs_f64());
+                    let t = Instant::now();
+                    ldlt.factorize(model.pattern().matrix_ref(&h), 1e-8 * scale, par).map_err(fail)?;
+                    t_factor[k].push(t.elapsed().as_secs_f64());
+                    fill[k] = ldlt.factor_nnz();
+                }
+            }
+            Ok(())
+        })??;
+        let [aa, an] = t_analyse.map(median);
+        let [fa, fnd] = t_factor.map(median);
+        timings.push(FactorTiming {
+            threads: n_threads,
+            amd: OrderingTiming { analyse_s: aa, factor_s: fa, factor_nnz: fill[0] },
+            nested_dissection: OrderingTiming { analyse_s: an, factor_s: fnd, factor_nnz: fill[1] },
+        });
+    }
+    Ok(FactorBench {
+        ridgesim_version: crate::VERSION.to_string(),
+        config: *config,
+        nodes: model.sheet().n_nodes(),
+        dofs: model.n_dofs(),
+        hessian_nnz: model.pattern().nnz(),
+        repeat,
+        timings,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timing_helpers() {
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), 3.0);
+        assert!(median(Vec::new()).is_nan());
+        let mut calls = 0;
+        assert!(best(0, || calls += 1) >= 0.0);
+        assert_eq!(calls, 1, "at least one repetition");
+        let history = vec![(0.1, vec![1.5, 3.0]), (0.2, vec![1.001, 2.001]), (0.3, vec![1.0, 2.0])];
+        assert_eq!(time_to_accuracy(&history, &[1.0, 2.0], 1e-2), Some(0.2));
+        assert_eq!(time_to_accuracy(&history, &[1.0, 2.0], 1e-9), Some(0.3));
+        assert_eq!(time_to_accuracy(&history[..2], &[1.0, 2.0], 1e-9), None);
+    }
+
+    #[test]
+    fn assembly_and_factor_on_the_coarsest_mesh() {
+        let config = RidgeConfig { lambda: 1e-2, resolution: 1, ..Default::default() };
+        let a = assembly(&config, &[1, 2], 1).unwrap();
+        assert_eq!(a.timings.iter().map(|t| t.threads).collect::<Vec<_>>(), [1, 2]);
+        assert!(a.timings.iter().all(|t| t.energy_s >= 0.0 && t.energy_gradient_hessian_s.is_finite()));
+        let f = factor(&config, &[1], 1).unwrap();
+        assert!(f.timings[0].amd.factor_nnz > 0 && f.timings[0].nested_dissection.factor_nnz > 0);
+        assert!(matches!(assembly(&config, &[0], 1), Err(Error::Input(e)) if e.field == "threads"));
+        assert!(matches!(modes(&config, 0, Metric::Plain, 1.0), Err(Error::Input(e)) if e.field == "count"));
+        assert!(matches!(solvers(&config, &[], -1.0), Err(Error::Input(e)) if e.field == "time-limit"));
+    }
+}
