@@ -81,7 +81,7 @@ impl LoadSettings {
 }
 
 /// One equilibrium on the load path.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct LoadStep {
     /// Tip load C_P.
     pub load: f64,
@@ -260,6 +260,10 @@ pub struct LoadRun<'a> {
     pub load: LoadSettings,
     /// Called after each accepted step (progress bar).
     pub on_step: &'a mut dyn FnMut(&LoadStep),
+    /// Called by [`LoadRun::run`] and [`LoadRun::resume`] with the loop's whole state after the
+    /// resting equilibrium, after every later solve that moves the path on, and once at the end
+    /// ([`Checkpoint::done`]); None = no checkpoints.
+    pub checkpoint: Option<&'a mut dyn FnMut(&Checkpoint)>,
     /// Symbolic analysis reused by the per-step lowest eigenvalue (None until first needed).
     eigen_ldlt: Option<SparseLdlt>,
     /// Newton solves so far.
@@ -269,7 +273,7 @@ pub struct LoadRun<'a> {
 impl<'a> LoadRun<'a> {
     /// A load run on `ridge`; `on_step` is called after each accepted equilibrium.
     pub fn new(ridge: &'a mut Ridge, solve: SolveSettings, load: LoadSettings, on_step: &'a mut dyn FnMut(&LoadStep)) -> LoadRun<'a> {
-        LoadRun { ridge, solve, load, on_step, eigen_ldlt: None, solves: 0 }
+        LoadRun { ridge, solve, load, on_step, checkpoint: None, eigen_ldlt: None, solves: 0 }
     }
 
     /// Newton solves this run has made so far (all entries together).
@@ -485,94 +489,229 @@ impl LoadRun<'_> {
         self.path(q_start, f64::INFINITY)
     }
 
+    /// Continue the load path of [`LoadRun::run`] from a [`Checkpoint`] it handed out (same
+    /// ridge, settings and threads: the caller checks): the path returned is the one the
+    /// uninterrupted run returns, bit for bit except timings. `on_step` is called only for
+    /// the equilibria computed from here on; checkpoints go on being handed out.
+    pub fn resume(&mut self, checkpoint: Checkpoint) -> Result<LoadPath, LoadError> {
+        self.advance(checkpoint, f64::INFINITY, false)
+    }
+
     /// [`LoadRun::run`], stopping early (no threshold) once a pre-buckled Δ reaches `stop_delta`.
     fn path(&mut self, q_start: &[f64], stop_delta: f64) -> Result<LoadPath, LoadError> {
         let (rest, d0) = self.rest(q_start)?;
-        let mut load = self.first_load(&rest);
-        let mut growth = self.load.growth;
-        let mut steps: Vec<LoadStep> = Vec::new();
-        let mut last = rest.clone();
-        while steps.len() < self.load.max_steps && load <= self.load.max_load {
-            if last.delta >= stop_delta {
-                break;
+        let load = self.first_load(&rest);
+        let state = Checkpoint { rest, d0, steps: Vec::new(), phase: Phase::Stepping { load, growth: self.load.growth } };
+        self.advance(state, stop_delta, true)
+    }
+
+    /// Hand the state out, when asked for (only for a full path: `stop_delta` infinite).
+    fn emit(&mut self, state: &Checkpoint, stop_delta: f64) {
+        if stop_delta == f64::INFINITY
+            && let Some(f) = self.checkpoint.as_mut()
+        {
+            f(state);
+        }
+    }
+
+    /// The load loop from `cp`: geometric steps with step-size control, then bisection on C_P
+    /// to the threshold. The loop's state lives in `cp` (the last pre-buckled state is always
+    /// the last of `cp.steps`, or the rest state), so it can be handed out and taken up again.
+    fn advance(&mut self, mut cp: Checkpoint, stop_delta: f64, mut dirty: bool) -> Result<LoadPath, LoadError> {
+        loop {
+            if dirty {
+                self.emit(&cp, stop_delta);
+                dirty = false;
             }
-            // Past the threshold: the buckled state found (or the state reached on the way).
-            let beyond: Option<(f64, Option<LoadStep>, Vec<f64>)> = match self.continue_branch(load, &last.q)? {
-                Continued::Departed(q) => Some((load, None, q)),
-                Continued::Equilibrium(mut step) => {
-                    step.delta = approach(d0, vertex_distance(self.ridge, &step.q));
-                    step.buckled = collapsed(&last, step.ridge_strain) && !steps.is_empty();
-                    // A big jump in Δ on a pre-buckled step: take a smaller step instead.
-                    let jump = steps.len() >= 2 && !step.buckled && {
-                        let prev = last.delta - steps[steps.len() - 2].delta;
-                        step.delta - last.delta > 8.0 * prev.abs().max(1e-12)
-                    };
-                    if jump && growth > self.load.min_growth {
-                        growth = growth.sqrt();
-                        load = last.load * growth;
-                        continue;
-                    }
-                    if step.buckled {
-                        let q = step.q.clone();
-                        Some((load, Some(step), q))
-                    } else {
-                        (self.on_step)(&step);
-                        last = step.clone();
-                        steps.push(step);
-                        None
-                    }
+            let phase = std::mem::replace(&mut cp.phase, Phase::Done { threshold: None, buckled: None });
+            let last = cp.steps.last().unwrap_or(&cp.rest).clone();
+            match phase {
+                Phase::Done { threshold, buckled } => {
+                    cp.phase = Phase::Done { threshold, buckled };
+                    return Ok(LoadPath { rest: cp.rest, steps: cp.steps, threshold, buckled });
                 }
-            };
-            let Some((mut hi_load, mut hi_step, mut hi_q)) = beyond else {
-                load *= growth;
-                // Recover the step size after a cautious stretch.
-                growth = (growth * growth).min(self.load.growth);
-                continue;
-            };
-            // Bisection on C_P between the last pre-buckled state and the first load past it.
-            let mut lo = last.clone();
-            while hi_load / lo.load - 1.0 >= self.load.threshold_tolerance {
-                // Geometric midpoint (arithmetic while the lower end is the unloaded rest state).
-                let mid_load = if lo.load > 0.0 { (lo.load * hi_load).sqrt() } else { 0.5 * hi_load };
-                match self.continue_branch(mid_load, &lo.q)? {
-                    Continued::Departed(q) => (hi_load, hi_step, hi_q) = (mid_load, None, q),
-                    Continued::Equilibrium(mut mid) => {
-                        mid.delta = approach(d0, vertex_distance(self.ridge, &mid.q));
-                        mid.buckled = collapsed(&lo, mid.ridge_strain);
-                        if mid.buckled {
-                            hi_q = mid.q.clone();
-                            (hi_load, hi_step) = (mid_load, Some(mid));
-                        } else {
-                            lo = mid.clone();
-                            steps.push(mid);
-                            (self.on_step)(steps.last().unwrap());
+                Phase::Stepping { mut load, mut growth } => {
+                    if !(cp.steps.len() < self.load.max_steps && load <= self.load.max_load) || last.delta >= stop_delta {
+                        cp.phase = Phase::Done { threshold: None, buckled: None };
+                        self.emit(&cp, stop_delta);
+                        return Ok(LoadPath { rest: cp.rest, steps: cp.steps, threshold: None, buckled: None });
+                    }
+                    match self.continue_branch(load, &last.q)? {
+                        // Past the threshold: the state reached on the way.
+                        Continued::Departed(q) => cp.phase = Phase::Bisecting { growth, hi_load: load, hi: Beyond::Departed(q) },
+                        Continued::Equilibrium(mut step) => {
+                            step.delta = approach(cp.d0, vertex_distance(self.ridge, &step.q));
+                            step.buckled = collapsed(&last, step.ridge_strain) && !cp.steps.is_empty();
+                            // A big jump in Δ on a pre-buckled step: take a smaller step instead.
+                            let n = cp.steps.len();
+                            let jump = n >= 2 && !step.buckled && {
+                                let prev = last.delta - cp.steps[n - 2].delta;
+                                step.delta - last.delta > 8.0 * prev.abs().max(1e-12)
+                            };
+                            if jump && growth > self.load.min_growth {
+                                growth = growth.sqrt();
+                                cp.phase = Phase::Stepping { load: last.load * growth, growth };
+                                continue;
+                            }
+                            if step.buckled {
+                                // Past the threshold: the buckled state found.
+                                cp.phase = Phase::Bisecting { growth, hi_load: load, hi: Beyond::Step(step) };
+                            } else {
+                                (self.on_step)(&step);
+                                cp.steps.push(step);
+                                load *= growth;
+                                // Recover the step size after a cautious stretch.
+                                growth = (growth * growth).min(self.load.growth);
+                                cp.phase = Phase::Stepping { load, growth };
+                            }
                         }
                     }
+                    dirty = true;
+                }
+                Phase::Bisecting { growth, hi_load, hi } => {
+                    // Bisection on C_P between the last pre-buckled state and the first load past it.
+                    let lo = last;
+                    if hi_load / lo.load - 1.0 >= self.load.threshold_tolerance {
+                        // Geometric midpoint (arithmetic while the lower end is the unloaded rest state).
+                        let mid_load = if lo.load > 0.0 { (lo.load * hi_load).sqrt() } else { 0.5 * hi_load };
+                        cp.phase = match self.continue_branch(mid_load, &lo.q)? {
+                            Continued::Departed(q) => Phase::Bisecting { growth, hi_load: mid_load, hi: Beyond::Departed(q) },
+                            Continued::Equilibrium(mut mid) => {
+                                mid.delta = approach(cp.d0, vertex_distance(self.ridge, &mid.q));
+                                mid.buckled = collapsed(&lo, mid.ridge_strain);
+                                if mid.buckled {
+                                    Phase::Bisecting { growth, hi_load: mid_load, hi: Beyond::Step(mid) }
+                                } else {
+                                    cp.steps.push(mid);
+                                    (self.on_step)(cp.steps.last().unwrap());
+                                    Phase::Bisecting { growth, hi_load, hi }
+                                }
+                            }
+                        };
+                        dirty = true;
+                        continue;
+                    }
+                    // The first buckled state, relaxed to the end.
+                    let mut hi = match hi {
+                        Beyond::Step(s) => s,
+                        Beyond::Departed(q) => self.equilibrium(hi_load, &q)?,
+                    };
+                    hi.delta = approach(cp.d0, vertex_distance(self.ridge, &hi.q));
+                    hi.buckled = collapsed(&lo, hi.ridge_strain);
+                    cp.steps.sort_by(|a, b| a.load.total_cmp(&b.load));
+                    if !hi.buckled {
+                        // A slow solve, not buckling: the branch goes on from here.
+                        (self.on_step)(&hi);
+                        let growth = growth.sqrt().max(self.load.min_growth);
+                        let load = hi.load * growth;
+                        cp.steps.push(hi);
+                        cp.phase = Phase::Stepping { load, growth };
+                        dirty = true;
+                        continue;
+                    }
+                    let threshold = cp.steps.iter().rposition(|s| !s.buckled);
+                    cp.steps.push(hi);
+                    (self.on_step)(cp.steps.last().unwrap());
+                    cp.phase = Phase::Done { threshold, buckled: Some(cp.steps.len() - 1) };
+                    dirty = true;
                 }
             }
-            // The first buckled state, relaxed to the end.
-            let mut hi = match hi_step {
-                Some(s) => s,
-                None => self.equilibrium(hi_load, &hi_q)?,
-            };
-            hi.delta = approach(d0, vertex_distance(self.ridge, &hi.q));
-            hi.buckled = collapsed(&lo, hi.ridge_strain);
-            steps.sort_by(|a, b| a.load.total_cmp(&b.load));
-            if !hi.buckled {
-                // A slow solve, not buckling: the branch goes on from here.
-                (self.on_step)(&hi);
-                last = hi.clone();
-                steps.push(hi);
-                growth = growth.sqrt().max(self.load.min_growth);
-                load = last.load * growth;
-                continue;
-            }
-            let threshold = steps.iter().rposition(|s| !s.buckled);
-            steps.push(hi);
-            (self.on_step)(steps.last().unwrap());
-            let buckled = Some(steps.len() - 1);
-            return Ok(LoadPath { rest, steps, threshold, buckled });
         }
-        Ok(LoadPath { rest, steps, threshold: None, buckled: None })
+    }
+}
+
+/// The whole state of a [`LoadRun::run`] load loop after an accepted equilibrium, enough to
+/// continue it exactly ([`LoadRun::resume`]): the rest state, d₀, the steps so far (states
+/// included) and where the loop stands (stepping with its next load and growth, or bisecting
+/// with its upper bracket end). Serialisable; every float round-trips exactly through
+/// serde_json (`float_roundtrip`). It does not record the ridge or the settings: whoever
+/// stores it stores those beside it and compares them before resuming.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Checkpoint {
+    #[serde(with = "stored")]
+    rest: LoadStep,
+    d0: f64,
+    #[serde(with = "stored_vec")]
+    steps: Vec<LoadStep>,
+    phase: Phase,
+}
+
+impl Checkpoint {
+    /// Loaded equilibria on the path so far (the rest state not counted).
+    pub fn steps(&self) -> usize {
+        self.steps.len()
+    }
+
+    /// The path is complete (the last checkpoint of a run): resuming returns it at once.
+    pub fn done(&self) -> bool {
+        matches!(self.phase, Phase::Done { .. })
+    }
+
+    /// Where the loop stands: `stepping`, `bisecting` or `done`.
+    pub fn phase(&self) -> &'static str {
+        match self.phase {
+            Phase::Stepping { .. } => "stepping",
+            Phase::Bisecting { .. } => "bisecting",
+            Phase::Done { .. } => "done",
+        }
+    }
+}
+
+/// Where the load loop stands.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum Phase {
+    /// Raising the load: the next load to try and the current growth ratio.
+    Stepping { load: f64, growth: f64 },
+    /// Refining the threshold between the last pre-buckled state and `hi_load`.
+    Bisecting { growth: f64, hi_load: f64, hi: Beyond },
+    /// The path is complete.
+    Done { threshold: Option<usize>, buckled: Option<usize> },
+}
+
+/// The upper end of the bisection bracket.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum Beyond {
+    /// A buckled equilibrium.
+    Step(#[serde(with = "stored")] LoadStep),
+    /// The state a solve that left the branch reached.
+    Departed(Vec<f64>),
+}
+
+/// A [`LoadStep`] with its state, as the pair `[step, q]`.
+mod stored {
+    use super::LoadStep;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(step: &LoadStep, s: S) -> Result<S::Ok, S::Error> {
+        (step, &step.q).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<LoadStep, D::Error> {
+        let (mut step, q): (LoadStep, Vec<f64>) = Deserialize::deserialize(d)?;
+        step.q = q;
+        Ok(step)
+    }
+}
+
+mod stored_vec {
+    use super::LoadStep;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(steps: &[LoadStep], s: S) -> Result<S::Ok, S::Error> {
+        let pairs: Vec<(&LoadStep, &Vec<f64>)> = steps.iter().map(|st| (st, &st.q)).collect();
+        pairs.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<LoadStep>, D::Error> {
+        let pairs: Vec<(LoadStep, Vec<f64>)> = Deserialize::deserialize(d)?;
+        Ok(pairs
+            .into_iter()
+            .map(|(mut step, q)| {
+                step.q = q;
+                step
+            })
+            .collect())
     }
 }

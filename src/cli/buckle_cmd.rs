@@ -1,8 +1,8 @@
 //! `ridgesim buckle`: push on the vertices until the ridge buckles (docs/model.md §6–7).
 
 use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_json};
-use crate::experiment::buckle::{BuckleSummary, Buckling, buckle, path_csv, set_load};
-use crate::load::{LoadSettings, LoadStep};
+use crate::experiment::buckle::{BuckleSummary, Buckling, buckle_resumable, path_csv, set_load};
+use crate::load::{Checkpoint, LoadSettings, LoadStep};
 use crate::solve::SolveSettings;
 use crate::solve::relax::Start;
 use std::path::PathBuf;
@@ -29,6 +29,12 @@ pub struct BuckleArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Continue the load path of a killed run from OUT/checkpoint.json (written after every
+    /// equilibrium): it must have been made with the same configuration (ridge, load, threads,
+    /// start, shell, start state), else this refuses, naming what differs. Without a checkpoint
+    /// the path starts from scratch.
+    #[arg(long)]
+    pub resume: bool,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
@@ -102,6 +108,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     }
     let from = a.from.as_ref().map(|p| super::read_start("from", p, &a.ridge)).transpose()?;
     super::check_output_dir(&a.out)?;
+    remove_stale_temp_files(&a.out);
     // LoadRun adds the seeded imperfection of `load` to the start itself.
     let (mut ridge, from_q) = match from {
         Some((ridge, q)) => (ridge, Some(q)),
@@ -130,7 +137,34 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         bar.tick();
     };
     let solve = SolveSettings { progress: a.trace, threads: a.threads.count(), ..Default::default() };
-    let mut b = a.threads.run(|| buckle(&mut ridge, &start, solve, load, &a.at_delta, &mut on_step))??;
+    let configuration = serde_json::json!({
+        "config": ridge.config, "load": load, "threads": solve.threads, "start": a.start, "shell": a.shell,
+        "start_state": state_hash(&start),
+    });
+    let checkpoint_path = a.out.join(CHECKPOINT);
+    let resume = if a.resume { read_checkpoint(&checkpoint_path, &configuration)? } else { None };
+    match &resume {
+        Some(cp) if !a.quiet => {
+            eprintln!("ridgesim buckle: resuming from {} ({} load steps, {})", checkpoint_path.display(), cp.steps(), cp.phase())
+        }
+        None if a.resume => eprintln!("ridgesim buckle --resume: no {} found: starting from scratch", checkpoint_path.display()),
+        _ => {}
+    }
+    let mut warned = false;
+    let mut write_checkpoint = |cp: &Checkpoint| {
+        let stored = StoredRef { ridgesim_version: crate::VERSION, configuration: &configuration, checkpoint: cp };
+        let written = serde_json::to_string(&stored)
+            .map_err(|e| e.to_string())
+            .and_then(|text| crate::io::write_atomic(&checkpoint_path, text.as_bytes()).map_err(|e| e.to_string()));
+        if let Err(e) = written
+            && !std::mem::replace(&mut warned, true)
+        {
+            eprintln!("ridgesim buckle: warning: could not write {}: {e} (the run goes on without checkpoints)", checkpoint_path.display());
+        }
+    };
+    let mut b = a
+        .threads
+        .run(|| buckle_resumable(&mut ridge, &start, solve, load, &a.at_delta, &mut on_step, Some(&mut write_checkpoint), resume))??;
     b.summary.start = Some(a.start);
     bar.finish_and_clear();
     let context = serde_json::json!({ "config": b.summary.config, "load": b.summary.load_settings });
@@ -142,6 +176,11 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     // The summary last: it describes the files beside it.
     let recorded = super::with_start(&b.summary, a.from.as_deref());
     write_json(&a.out.join("summary.json"), &recorded)?;
+    // The run is complete: its checkpoint is no longer needed.
+    match std::fs::remove_file(&checkpoint_path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(crate::Error::io(&checkpoint_path, e)),
+        _ => {}
+    }
     if !b.summary.buckled {
         return Err(crate::Error::Failed(format!(
             "the ridge did not buckle within {} load steps (last C_P = {:e}); the path was written to {}/path.csv",
@@ -152,6 +191,86 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     }
     if a.json { print_json(&recorded) } else { print_buckle(&b.summary, &a.out) }
     Ok(())
+}
+
+/// The load path's checkpoint in OUT.
+const CHECKPOINT: &str = "checkpoint.json";
+
+/// OUT/checkpoint.json as written: the run's configuration beside the load path's state.
+#[derive(serde::Serialize)]
+struct StoredRef<'a> {
+    ridgesim_version: &'a str,
+    configuration: &'a serde_json::Value,
+    checkpoint: &'a Checkpoint,
+}
+
+/// OUT/checkpoint.json as read.
+#[derive(serde::Deserialize)]
+struct Stored {
+    configuration: serde_json::Value,
+    checkpoint: Checkpoint,
+}
+
+/// FNV-1a over the bits of the start state (it is the start of `--from` and of a shell).
+fn state_hash(q: &[f64]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for x in q {
+        for b in x.to_bits().to_le_bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    format!("{h:016x}")
+}
+
+/// The first leaf (dotted path) where two configurations differ, with both values.
+fn first_difference(path: &str, there: &serde_json::Value, here: &serde_json::Value) -> Option<(String, String, String)> {
+    use serde_json::Value;
+    match (there, here) {
+        (Value::Object(x), Value::Object(y)) => x.keys().chain(y.keys()).find_map(|k| {
+            let sub = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+            first_difference(&sub, x.get(k).unwrap_or(&Value::Null), y.get(k).unwrap_or(&Value::Null))
+        }),
+        _ if there == here => None,
+        _ => Some((path.to_string(), there.to_string(), here.to_string())),
+    }
+}
+
+/// The checkpoint at `path` for `--resume`: None when there is none; an input error (exit 2)
+/// naming the first field of the configuration that differs from this run's.
+fn read_checkpoint(path: &std::path::Path, configuration: &serde_json::Value) -> Result<Option<Checkpoint>, CliError> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(crate::Error::io(path, e)),
+    };
+    let stored: Stored = serde_json::from_str(&text).map_err(|e| {
+        input("resume", format!("{} is not a ridgesim buckle checkpoint ({e}); remove it or run without --resume", path.display()))
+    })?;
+    if let Some((field, there, here)) = first_difference("", &stored.configuration, configuration) {
+        let option = field.rsplit('.').next().unwrap_or(&field).replace('_', "-");
+        return Err(input(
+            &option,
+            format!(
+                "--resume: {} was made with another configuration: {field} = {there} there, {here} in this run; run without --resume to start over",
+                path.display()
+            ),
+        ));
+    }
+    Ok(Some(stored.checkpoint))
+}
+
+/// Remove the temp files (`NAME.tmp.PID`) that a killed run left in `out` and `out/path`.
+fn remove_stale_temp_files(out: &std::path::Path) {
+    for dir in [out.to_path_buf(), out.join("path")] {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for entry in entries.flatten() {
+            let name = entry.file_name();
+            let stale = name.to_str().is_some_and(|n| n.contains(".tmp.")) && entry.file_type().is_ok_and(|t| t.is_file());
+            if stale {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
 }
 
 /// Each named state's .vtu and profile CSVs.

@@ -6,7 +6,7 @@ use super::finite;
 use crate::analysis::{QuadraticFit, quadratic_fit, quadratic_fit_fixed_e0};
 use crate::config::{Ridge, RidgeConfig};
 use crate::energy::{Energies, TipLoad};
-use crate::load::{LoadPath, LoadRun, LoadSettings, LoadStep};
+use crate::load::{Checkpoint, LoadPath, LoadRun, LoadSettings, LoadStep};
 use crate::observe::{RidgeProfile, ridge_profile};
 use crate::solve::SolveSettings;
 use serde::{Deserialize, Serialize};
@@ -191,10 +191,34 @@ pub fn buckle(
     at_delta: &[f64],
     on_step: &mut dyn FnMut(&LoadStep),
 ) -> Result<Buckling, crate::Error> {
+    buckle_resumable(ridge, start, solve, load, at_delta, on_step, None, None)
+}
+
+/// [`buckle`], handing the load path's [`Checkpoint`]s to `checkpoint` (see
+/// [`LoadRun::checkpoint`]) and, given `resume`, continuing the path from that checkpoint
+/// instead of starting it at `start` (the caller checks that it was made with this ridge and
+/// these settings). The result equals the uninterrupted run's except for timings.
+#[allow(clippy::too_many_arguments)]
+pub fn buckle_resumable(
+    ridge: &mut Ridge,
+    start: &[f64],
+    solve: SolveSettings,
+    load: LoadSettings,
+    at_delta: &[f64],
+    on_step: &mut dyn FnMut(&LoadStep),
+    checkpoint: Option<&mut dyn FnMut(&Checkpoint)>,
+    resume: Option<Checkpoint>,
+) -> Result<Buckling, crate::Error> {
     let t0 = std::time::Instant::now();
     let (path, controlled) = {
         let mut run = LoadRun::new(ridge, solve, load, on_step);
-        let path = run.run(start)?;
+        if let Some(f) = checkpoint {
+            run.checkpoint = Some(f);
+        }
+        let path = match resume {
+            Some(cp) => run.resume(cp)?,
+            None => run.run(start)?,
+        };
         let mut controlled = Vec::new();
         if path.threshold.is_some() {
             for &target in at_delta {
