@@ -40,6 +40,7 @@ pub mod mesh;
 pub mod modes;
 pub mod observe;
 pub mod parallel;
+pub mod render;
 mod rng;
 pub mod sheet;
 pub mod solve;

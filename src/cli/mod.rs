@@ -11,6 +11,7 @@ mod export_cmd;
 mod mesh_cmd;
 mod modes_cmd;
 mod relax_cmd;
+mod render_cmd;
 mod sweep_cmd;
 mod theory_cmd;
 
@@ -60,6 +61,9 @@ pub enum Command {
     /// Benchmarks: assembly (1 and 2 threads side by side), or with --solvers Newton vs CG / L-BFGS,
     /// or with --modes shift-invert normal modes vs LOBPCG.
     Bench(bench::BenchArgs),
+    /// Draw a .vtu state as a 3-D picture (PNG or SVG) shaded by a cell field, optionally with
+    /// its mirror images (the cube-edge view).
+    Render(render_cmd::RenderArgs),
     /// Run a study plan (TOML) into a resumable results store: all cases, one shard, or print a
     /// SLURM job-array script with --slurm.
     Sweep(sweep_cmd::SweepArgs),
@@ -98,6 +102,7 @@ pub fn main() -> ExitCode {
         Command::Collapse(a) => collapse_cmd::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Theory(a) => theory_cmd::run(a),
+        Command::Render(a) => render_cmd::run(a),
         Command::Sweep(a) => sweep_cmd::run(a),
         Command::Collect(a) => collect_cmd::run(a),
     };
