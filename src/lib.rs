@@ -8,7 +8,7 @@
 //! [`observe`] → [`io`]. [`config::RidgeConfig`] builds a ridge in one validated step;
 //! [`solve::relax::Relaxation`] relaxes it to a certified minimum; [`load::LoadRun`] pushes on
 //! its vertices; [`modes`] finds the lowest normal modes; [`experiment`] holds the studies with
-//! their typed summaries and [`analysis`] the fits; [`bench`] the benchmarks behind
+//! their typed summaries and [`analysis`] the fits; [`bench`](mod@bench) the benchmarks behind
 //! `ridgesim bench`; [`cli`] is the thin command line on top.
 //! Errors are [`Error`], whose [`Error::class`] is bad input, a failed computation or an I/O
 //! failure.

@@ -5,6 +5,7 @@
 mod bench;
 mod buckle_cmd;
 mod collapse_cmd;
+mod config_file;
 mod collect_cmd;
 mod energy_cmd;
 mod export_cmd;
@@ -58,6 +59,9 @@ pub enum Command {
     /// The cylinder theory of docs/model.md §8 as numbers: classical stress and strain,
     /// wavelengths, mode-stiffness estimates, the second-curvature correction.
     Theory(theory_cmd::TheoryArgs),
+    /// Print a command's defaults as a TOML config (`ridgesim config --print relax`); every
+    /// command takes `--config FILE.toml` with the same keys, command-line options overriding it.
+    Config(config_file::ConfigArgs),
     /// Benchmarks: assembly (1 and 2 threads side by side), or with --solvers Newton vs CG / L-BFGS,
     /// or with --modes shift-invert normal modes vs LOBPCG.
     Bench(bench::BenchArgs),
@@ -81,7 +85,20 @@ pub fn exit_code(e: &crate::Error) -> u8 {
 
 /// Parse the command line, run the command, turn its error into the exit code.
 pub fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    let args = match config_file::expand(std::env::args_os().collect()) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(exit_code(&e));
+        }
+    };
+    let mut command = <Cli as clap::CommandFactory>::command().args_override_self(true);
+    let names: Vec<String> = command.get_subcommands().map(|s| s.get_name().to_string()).collect();
+    for name in names {
+        command = command.mut_subcommand(name, |s| s.args_override_self(true));
+    }
+    let parsed = command.try_get_matches_from(args).and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m));
+    let cli = match parsed {
         Ok(cli) => cli,
         Err(e) if matches!(e.kind(), clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion) => e.exit(),
         Err(e) => {
@@ -102,6 +119,13 @@ pub fn main() -> ExitCode {
         Command::Collapse(a) => collapse_cmd::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Theory(a) => theory_cmd::run(a),
+        Command::Config(a) => {
+            if !a.print {
+                Err(input("print", "say what to do: ridgesim config --print COMMAND"))
+            } else {
+                config_file::defaults_toml(&<Cli as clap::CommandFactory>::command(), &a.command).map(|t| print!("{t}"))
+            }
+        }
         Command::Render(a) => render_cmd::run(a),
         Command::Sweep(a) => sweep_cmd::run(a),
         Command::Collect(a) => collect_cmd::run(a),
