@@ -22,8 +22,18 @@ fn main() -> Result<(), ridgesim::Error> {
     let Some(th) = &s.threshold else {
         return Err(ridgesim::Error::Failed(format!("no buckling within {} load steps", s.steps)));
     };
-    println!("λ = {lambda:e}: E₀ = {:.6}, threshold C_P = {:.4e}, Δ_c = {:.5e}, E_c/E₀ = {:.4}", s.rest.energy, th.load, th.delta, s.energy_ratio.unwrap_or(f64::NAN));
-    println!("peak |ε|/(hC) at threshold {:.3} (cylinder 0.61); new ridge at {:.3} of the length from a vertex", th.max_ratio, s.buckle_position.unwrap_or(f64::NAN));
+    println!(
+        "λ = {lambda:e}: E₀ = {:.6}, threshold C_P = {:.4e}, Δ_c = {:.5e}, E_c/E₀ = {:.4}",
+        s.rest.energy,
+        th.load,
+        th.delta,
+        s.energy_ratio.unwrap_or(f64::NAN)
+    );
+    println!(
+        "peak |ε|/(hC) at threshold {:.3} (cylinder 0.61); new ridge at {:.3} of the length from a vertex",
+        th.max_ratio,
+        s.buckle_position.unwrap_or(f64::NAN)
+    );
     if let (Some(free), Some(fixed)) = (s.fit, s.fit_fixed_e0) {
         println!("Γ = {:.4e} (E₀ free), {:.4e} (E₀ fixed to the resting energy)", free.gamma, fixed.gamma);
     }

@@ -19,7 +19,10 @@ fn main() -> Result<(), ridgesim::Error> {
     let rest = relaxation.run(&ridge)?;
     let summary = RelaxSummary::new(&ridge, &rest, &relaxation);
 
-    println!("λ = {lambda:e}, {} nodes: E = {:.6} (bending {:.6}, stretching {:.6})", summary.nodes, rest.energies.total, rest.energies.bending, rest.energies.stretching);
+    println!(
+        "λ = {lambda:e}, {} nodes: E = {:.6} (bending {:.6}, stretching {:.6})",
+        summary.nodes, rest.energies.total, rest.energies.bending, rest.energies.stretching
+    );
     println!("certified minimum: {}, {} iterations, ridge width {:?}", summary.converged, summary.iterations, summary.ridge_width);
 
     let out = std::env::temp_dir().join("ridgesim-example-relax");

@@ -141,7 +141,6 @@ impl RidgeProfile {
         RidgeProfile { s, strain, curvature, longitudinal_curvature, ratio, bisector_v, bisector_curvature }
     }
 
-
     /// Full width at half maximum of |C_⊥| on the bisector (the ridge width, docs/model.md §7):
     /// from the peak outward on each side, the first point below half the peak, its position
     /// interpolated linearly between the samples around it; a side that never drops below half

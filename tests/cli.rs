@@ -167,7 +167,20 @@ fn an_interrupted_sweep_resumes_from_its_written_rows() {
     assert_eq!(typed.rows[0].energy.total.to_bits(), earlier.energy.total.to_bits());
     assert_eq!(typed.rows[0], earlier);
     // Another tolerance is another study: nothing is resumed.
-    let third = ridgesim(&["relax", "--sweep", "--resolution", "1", "--lambdas", "1e-3", "--no-refine", "--resume", "--tolerance", "1e-6", "--out", o]);
+    let third = ridgesim(&[
+        "relax",
+        "--sweep",
+        "--resolution",
+        "1",
+        "--lambdas",
+        "1e-3",
+        "--no-refine",
+        "--resume",
+        "--tolerance",
+        "1e-6",
+        "--out",
+        o,
+    ]);
     assert!(third.status.success(), "{}", String::from_utf8_lossy(&third.stderr));
     assert!(!String::from_utf8_lossy(&third.stderr).contains("resumed"));
     // A truncated sweep.json is an error under --resume, never silently dropped.

@@ -25,7 +25,8 @@ fn relaxed_sheet_round_trips_through_energy_on_its_own_ridge() {
     for vtu in ["binary", "ascii"] {
         let out = tmp(&format!("relax-{vtu}"));
         let o = out.to_str().unwrap();
-        let s = json(&ridgesim(&["relax", "--lambda", "1e-2", "--resolution", "1", "--vtu", vtu, "--npy", "--quiet", "--json", "--out", o]));
+        let s =
+            json(&ridgesim(&["relax", "--lambda", "1e-2", "--resolution", "1", "--vtu", vtu, "--npy", "--quiet", "--json", "--out", o]));
         let sheet = out.join("sheet.vtu");
         let text = String::from_utf8_lossy(&std::fs::read(&sheet).unwrap()).into_owned();
         assert_eq!(text.contains("vtkZLibDataCompressor"), vtu == "binary");

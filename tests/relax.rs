@@ -98,7 +98,8 @@ fn the_relax_summary_round_trips_exactly() {
     assert_eq!(back.energy.total.to_bits(), s.energy.total.to_bits());
     // The documented keys.
     let j: serde_json::Value = serde_json::from_str(&text).unwrap();
-    for key in ["lambda", "energy", "vertex_insets", "ridge_width", "midpoint_curvature_scaled", "stable", "converged", "config", "solver"] {
+    for key in ["lambda", "energy", "vertex_insets", "ridge_width", "midpoint_curvature_scaled", "stable", "converged", "config", "solver"]
+    {
         assert!(!j[key].is_null(), "{key}");
     }
 }

@@ -189,7 +189,11 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
             a.out.display()
         )));
     }
-    if a.json { print_json(&recorded) } else { print_buckle(&b.summary, &a.out) }
+    if a.json {
+        print_json(&recorded)
+    } else {
+        print_buckle(&b.summary, &a.out)
+    }
     Ok(())
 }
 
@@ -341,11 +345,22 @@ fn print_buckle(s: &BuckleSummary, out: &std::path::Path) {
     }
     if let Some(f) = s.fit {
         let scale = s.load_settings.energy_scale.unwrap_or(s.rest.energy);
-        println!("  fit E = E₀ + ½Γ(Δ−Δ₀)², E₀ free:  Γ = {:.4e}, Δ₀ = {:.4e}, E₀ = {:.6}, rms {:.2e} of the resting ridge's energy", f.gamma, f.delta0, f.e0, f.rms / scale);
+        println!(
+            "  fit E = E₀ + ½Γ(Δ−Δ₀)², E₀ free:  Γ = {:.4e}, Δ₀ = {:.4e}, E₀ = {:.6}, rms {:.2e} of the resting ridge's energy",
+            f.gamma,
+            f.delta0,
+            f.e0,
+            f.rms / scale
+        );
     }
     if let Some(f) = s.fit_fixed_e0 {
         let scale = s.load_settings.energy_scale.unwrap_or(s.rest.energy);
-        println!("  fit with E₀ = resting energy:     Γ = {:.4e}, Δ₀ = {:.4e}, rms {:.2e} of the resting ridge's energy", f.gamma, f.delta0, f.rms / scale);
+        println!(
+            "  fit with E₀ = resting energy:     Γ = {:.4e}, Δ₀ = {:.4e}, rms {:.2e} of the resting ridge's energy",
+            f.gamma,
+            f.delta0,
+            f.rms / scale
+        );
     }
     for d in &s.at_delta {
         println!(

@@ -42,7 +42,9 @@ pub struct CollapseArgs {
 
 pub fn run(a: CollapseArgs) -> Result<(), CliError> {
     let base = a.ridge.config()?;
-    crate::error::list("lambdas", &a.lambdas, |l| RidgeConfig { lambda: l, resolution: a.ridge.resolution_for(l), ..base }.validate().map(|_| l))?;
+    crate::error::list("lambdas", &a.lambdas, |l| {
+        RidgeConfig { lambda: l, resolution: a.ridge.resolution_for(l), ..base }.validate().map(|_| l)
+    })?;
     crate::error::list("scaled", &a.scaled, |s| crate::error::in_range("scaled", s, 1e-6, 10.0))?;
     if a.lambdas.is_empty() || a.scaled.is_empty() {
         return Err(super::input("lambdas", "give at least one value each to --lambdas and --scaled"));

@@ -74,7 +74,9 @@ fn agrees(field: &str, given: Option<f64>, recorded: f64) -> Result<(), CliError
     match given {
         Some(v) if !((v - recorded).abs() <= 1e-12 * recorded.abs().max(1e-300)) => Err(InputError::new(
             field,
-            format!("got {v}, but the file's provenance records {recorded}; drop --{field} (the file's own is used) or pass the same value"),
+            format!(
+                "got {v}, but the file's provenance records {recorded}; drop --{field} (the file's own is used) or pass the same value"
+            ),
         )
         .into()),
         _ => Ok(()),

@@ -5,8 +5,8 @@
 mod bench;
 mod buckle_cmd;
 mod collapse_cmd;
-mod config_file;
 mod collect_cmd;
+mod config_file;
 mod energy_cmd;
 mod export_cmd;
 mod mesh_cmd;
@@ -248,7 +248,6 @@ pub(crate) fn show_progress(quiet: bool, json: bool) -> bool {
     !quiet && !json && std::io::IsTerminal::is_terminal(&std::io::stderr())
 }
 
-
 // --- Output formats (issue 14): .vtu encoding, .npy copies, CSV sidecars ----------------------
 
 /// How result meshes are written, for every command that writes .vtu (relax, buckle, modes,
@@ -301,9 +300,9 @@ pub(crate) fn read_start(field: &str, path: &std::path::Path, args: &RidgeArgs) 
         _ => input(field, e.to_string()),
     })?;
     let bad = |m: String| input(field, format!("{name}: {m}"));
-    let c = crate::io::state::provenance(&vtu)
-        .map_err(|e| bad(e.to_string()))?
-        .ok_or_else(|| bad("no ridgesim provenance (a summary with the ridge's config); only files ridgesim wrote can be a start".into()))?;
+    let c = crate::io::state::provenance(&vtu).map_err(|e| bad(e.to_string()))?.ok_or_else(|| {
+        bad("no ridgesim provenance (a summary with the ridge's config); only files ridgesim wrote can be a start".into())
+    })?;
     let d = crate::config::RidgeConfig::default();
     let differs = |given: f64, default: f64, file: f64| given != default && given != file;
     for (opt, given, default, file) in [
@@ -313,7 +312,10 @@ pub(crate) fn read_start(field: &str, path: &std::path::Path, args: &RidgeArgs) 
         ("nu-b", args.nu_b, d.nu_b, c.nu_b),
     ] {
         if differs(given, default, file) {
-            return Err(input(opt, format!("got {given}, but the --{field} file's ridge has {file}; drop --{opt} or pass the file's value")));
+            return Err(input(
+                opt,
+                format!("got {given}, but the --{field} file's ridge has {file}; drop --{opt} or pass the file's value"),
+            ));
         }
     }
     if args.flanks != d.flanks && args.flanks != c.flanks {

@@ -109,7 +109,10 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
         let (state, solves) = equilibrium(&mut ridge, load, a.delta, load_settings, show)?;
         let seconds = t0.elapsed().as_secs_f64();
         if show {
-            eprintln!("  C_P = {:.4e}, Δ = {:.5e} ({solves} solves, {seconds:.1} s); {} lowest modes …", state.load, state.delta, settings.count);
+            eprintln!(
+                "  C_P = {:.4e}, Δ = {:.5e} ({solves} solves, {seconds:.1} s); {} lowest modes …",
+                state.load, state.delta, settings.count
+            );
         }
         let modes = lowest_modes(&ridge.model, &state.q, &settings)?;
         let rows = mode_rows(&ridge.model, &state.q, &modes);

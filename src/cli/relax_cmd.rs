@@ -178,7 +178,8 @@ fn run_sweep(a: &RelaxArgs, base: crate::config::RidgeConfig, relaxation: Relaxa
         Ok(())
     };
     let refine = !a.no_refine;
-    let summary = a.threads.run(|| sweep::run(&base, a.ridge.resolution, &lambdas, &relaxation, refine, earlier.as_ref(), &mut on_row))??;
+    let summary =
+        a.threads.run(|| sweep::run(&base, a.ridge.resolution, &lambdas, &relaxation, refine, earlier.as_ref(), &mut on_row))??;
     if a.json {
         print_json(&summary);
     } else {

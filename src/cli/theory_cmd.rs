@@ -85,7 +85,13 @@ pub fn run(a: TheoryArgs) -> Result<(), CliError> {
     if let Some(r) = &ridge {
         println!(
             "  ridge λ = {:e}: C_⊥ = {:.4} /X (C_⊥λ^⅓ = {}); wavelengths {:.4e} … {} X; K_short ~ {:.3e}, K_long ~ {:.3e} N⁴ (κ/X² per σ̃)",
-            r.lambda, r.curvature, r.curvature_scaled, r.shortest_wavelength, r.longest_wavelength, r.short_mode_stiffness, r.long_mode_stiffness
+            r.lambda,
+            r.curvature,
+            r.curvature_scaled,
+            r.shortest_wavelength,
+            r.longest_wavelength,
+            r.short_mode_stiffness,
+            r.long_mode_stiffness
         );
     }
     Ok(())

@@ -149,7 +149,8 @@ pub fn collapse(
                 curvature_scaled: points.iter().map(|p| p.1).collect(),
             });
         }
-        let r = CollapseRun { lambda, nodes: run.ridge.model.sheet().n_nodes(), threshold_scaled_delta, seconds: t.elapsed().as_secs_f64() };
+        let r =
+            CollapseRun { lambda, nodes: run.ridge.model.sheet().n_nodes(), threshold_scaled_delta, seconds: t.elapsed().as_secs_f64() };
         on_run(&r);
         runs.push(r);
     }

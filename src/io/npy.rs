@@ -54,7 +54,13 @@ pub fn write_npy_dir(dir: &Path, mesh: &VtuMesh) -> Result<Vec<NpyEntry>, VtuErr
     let n = mesh.points.len() as u64;
     let coords: Vec<f64> = mesh.points.iter().flatten().copied().collect();
     write("positions.npy", npy_bytes(&[n, 3], &coords))?;
-    entries.push(NpyEntry { file: "positions.npy".into(), name: "positions".into(), kind: "positions", shape: vec![n, 3], dtype: "float64" });
+    entries.push(NpyEntry {
+        file: "positions.npy".into(),
+        name: "positions".into(),
+        kind: "positions",
+        shape: vec![n, 3],
+        dtype: "float64",
+    });
     let m = mesh.triangles.len() as u64;
     let tris: Vec<i64> = mesh.triangles.iter().flatten().map(|&v| v as i64).collect();
     write("triangles.npy", npy_bytes(&[m, 3], &tris))?;

@@ -15,7 +15,9 @@ pub struct PvdEntry {
 
 /// The XML of a collection of `entries`.
 pub fn pvd_string(entries: &[PvdEntry]) -> String {
-    let mut out = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
+    let mut out = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+    );
     for e in entries {
         let file = e.file.replace('&', "&amp;").replace('"', "&quot;").replace('<', "&lt;");
         // `{:e}` round-trips and is what ParaView shows.

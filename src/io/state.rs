@@ -198,8 +198,17 @@ pub fn ridge_state_from_vtu(vtu: &VtuMesh, config: &RidgeConfig) -> Result<(Ridg
         return Err(mesh(format!("{} points, the ridge has {} nodes", vtu.points.len(), sheet.n_nodes())));
     }
     if vtu.triangles != sheet.mesh.triangles {
-        let t = vtu.triangles.iter().zip(&sheet.mesh.triangles).position(|(a, b)| a != b).unwrap_or(vtu.triangles.len().min(sheet.mesh.triangles.len()));
-        return Err(mesh(format!("triangle {t} differs ({} triangles, the ridge has {})", vtu.triangles.len(), sheet.mesh.triangles.len())));
+        let t = vtu
+            .triangles
+            .iter()
+            .zip(&sheet.mesh.triangles)
+            .position(|(a, b)| a != b)
+            .unwrap_or(vtu.triangles.len().min(sheet.mesh.triangles.len()));
+        return Err(mesh(format!(
+            "triangle {t} differs ({} triangles, the ridge has {})",
+            vtu.triangles.len(),
+            sheet.mesh.triangles.len()
+        )));
     }
     if let Some(field) = vtu.point_array("material") {
         if field.components != 2 || field.values.len() != 2 * sheet.n_nodes() {

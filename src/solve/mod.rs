@@ -184,9 +184,9 @@ impl MinimizeError {
     /// The last state reached, when there is one worth writing.
     pub fn last_state(&self) -> Option<&Minimized> {
         match self {
-            MinimizeError::MaxIterations { state, .. } | MinimizeError::TimeLimit { state, .. } | MinimizeError::LineSearch { state, .. } => {
-                Some(state)
-            }
+            MinimizeError::MaxIterations { state, .. }
+            | MinimizeError::TimeLimit { state, .. }
+            | MinimizeError::LineSearch { state, .. } => Some(state),
             _ => None,
         }
     }

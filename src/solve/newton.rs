@@ -189,7 +189,8 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
             // At round-off the last factorisation was of the exact Hessian at this very q with
             // no shift and no negative or zero pivot: that is the certificate already (the same
             // matrix, factorised the same way), so it is not factorised a second time.
-            let certificate = if at_roundoff { Certificate::Minimum } else { certify_or_escape(model, &q, e.total, &mut g, &mut h, &mut ldlt, par)? };
+            let certificate =
+                if at_roundoff { Certificate::Minimum } else { certify_or_escape(model, &q, e.total, &mut g, &mut h, &mut ldlt, par)? };
             match certificate {
                 Certificate::Minimum => {
                     return Ok(Minimized {

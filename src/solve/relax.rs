@@ -130,7 +130,12 @@ pub struct Relaxation {
 
 impl Default for Relaxation {
     fn default() -> Self {
-        Relaxation { method: Method::Newton, settings: SolveSettings::default(), start: Start::Outward, continuation: Continuation::STANDARD }
+        Relaxation {
+            method: Method::Newton,
+            settings: SolveSettings::default(),
+            start: Start::Outward,
+            continuation: Continuation::STANDARD,
+        }
     }
 }
 
@@ -148,7 +153,8 @@ impl Relaxation {
                 let a = self.continued(ridge)?;
                 let b = self.from(ridge, &vec![0.0; ridge.model.n_dofs()])?;
                 // The lower of the certified ones (a certified state beats an uncertified one).
-                let (mut best, other) = if (b.is_result(), -b.energies.total) > (a.is_result(), -a.energies.total) { (b, a) } else { (a, b) };
+                let (mut best, other) =
+                    if (b.is_result(), -b.energies.total) > (a.is_result(), -a.energies.total) { (b, a) } else { (a, b) };
                 best.iterations += other.iterations;
                 best.seconds += other.seconds;
                 Ok(best)
@@ -211,7 +217,9 @@ impl Relaxation {
 }
 
 fn build(config: RidgeConfig) -> Result<Ridge, MinimizeError> {
-    config.build().map_err(|e| MinimizeError::Linear(format!("continuation stage at λ = {:e}, resolution {}: {e}", config.lambda, config.resolution)))
+    config
+        .build()
+        .map_err(|e| MinimizeError::Linear(format!("continuation stage at λ = {:e}, resolution {}: {e}", config.lambda, config.resolution)))
 }
 
 /// Certify a state after the fact by the inertia of the exact Hessian: `stable` when no pivot

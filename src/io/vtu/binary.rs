@@ -8,8 +8,8 @@
 //! writers use (header and data in one base64 stream) are read.
 
 use base64::Engine as _;
-use base64::engine::general_purpose::{GeneralPurpose, GeneralPurposeConfig, STANDARD};
 use base64::engine::DecodePaddingMode;
+use base64::engine::general_purpose::{GeneralPurpose, GeneralPurposeConfig, STANDARD};
 use std::io::{Read as _, Write as _};
 
 /// A lenient decoder: padding optional, trailing bits allowed (prefixes of longer streams).
@@ -215,11 +215,7 @@ pub(super) fn numbers(bytes: &[u8], t: &str, little: bool) -> Result<Numbers, St
                 chunks
                     .map(|b| {
                         let u = u64::from_le_bytes(b);
-                        if signed && bits < 128 && (u >> (bits - 1)) & 1 == 1 {
-                            u as i128 - (1i128 << bits)
-                        } else {
-                            u as i128
-                        }
+                        if signed && bits < 128 && (u >> (bits - 1)) & 1 == 1 { u as i128 - (1i128 << bits) } else { u as i128 }
                     })
                     .collect(),
             )

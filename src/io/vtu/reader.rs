@@ -48,8 +48,11 @@ pub fn read_vtu(path: &Path) -> Result<VtuMesh, VtuError> {
         return Err(parse_error(&name, format!("file is {} bytes, larger than the {MAX_INPUT_BYTES} bytes accepted", meta.len())));
     }
     let mut bytes = Vec::with_capacity(meta.len() as usize);
-    std::io::Read::read_to_end(&mut std::io::Read::take(std::fs::File::open(path).map_err(|e| io_error(path, e))?, MAX_INPUT_BYTES + 1), &mut bytes)
-        .map_err(|e| io_error(path, e))?;
+    std::io::Read::read_to_end(
+        &mut std::io::Read::take(std::fs::File::open(path).map_err(|e| io_error(path, e))?, MAX_INPUT_BYTES + 1),
+        &mut bytes,
+    )
+    .map_err(|e| io_error(path, e))?;
     if bytes.len() as u64 > MAX_INPUT_BYTES {
         return Err(parse_error(&name, format!("file grew past the {MAX_INPUT_BYTES} bytes accepted while being read")));
     }
@@ -70,7 +73,9 @@ pub fn parse_bytes(bytes: &[u8], path_for_messages: &str) -> Result<VtuMesh, Vtu
     let (head, appended) = match find_bytes(bytes, b"<AppendedData") {
         None => (bytes, None),
         Some(at) => {
-            let close = find_bytes(&bytes[at..], b">").map(|i| at + i).ok_or_else(|| parse_error(name, "truncated file: unterminated <AppendedData> tag"))?;
+            let close = find_bytes(&bytes[at..], b">")
+                .map(|i| at + i)
+                .ok_or_else(|| parse_error(name, "truncated file: unterminated <AppendedData> tag"))?;
             let tag = String::from_utf8_lossy(&bytes[at..close]);
             let raw = if tag.contains("encoding=\"base64\"") || tag.contains("encoding='base64'") {
                 false
@@ -439,7 +444,8 @@ fn binary_numbers(cx: &Ctx<'_>, el: &Element<'_>, what: &str, max_values: usize)
         let chars: Vec<u8> = el.text.iter().flat_map(|s| s.bytes()).filter(|b| !b.is_ascii_whitespace()).collect();
         binary::decode_base64(&chars, &cx.layout, max_bytes)
     } else {
-        let (raw, data) = cx.appended.ok_or_else(|| cx.err_at(el.offset, format!("{what} is appended, but the file has no <AppendedData>")))?;
+        let (raw, data) =
+            cx.appended.ok_or_else(|| cx.err_at(el.offset, format!("{what} is appended, but the file has no <AppendedData>")))?;
         let offset = el.attr("offset").and_then(|o| o.trim().parse::<usize>().ok());
         let offset = offset.ok_or_else(|| cx.err_at(el.offset, format!("{what}: appended DataArray without a valid offset")))?;
         let at = data.get(offset..).ok_or_else(|| cx.err_at(el.offset, format!("{what}: offset {offset} is past the appended data")))?;
@@ -735,8 +741,10 @@ fn read_field_metadata(cx: &Ctx<'_>, section: Option<&Element<'_>>) -> Result<Ve
         let what = format!("field data '{}'", shorten(arr.attr("Name").unwrap_or_default()));
         let n = arr.attr("NumberOfTuples").and_then(|n| n.trim().parse::<usize>().ok()).unwrap_or(token_bound(arr));
         let values = f64_values(cx, arr, &what, n)?;
-        let bytes: Option<Vec<u8>> = values.iter().map(|&v| if v.fract() == 0.0 && (-128.0..=255.0).contains(&v) { Some(v as i64 as u8) } else { None }).collect();
-        let text = bytes.and_then(|b| String::from_utf8(b).ok()).ok_or_else(|| cx.err_at(arr.offset, format!("{what} is not UTF-8 text")))?;
+        let bytes: Option<Vec<u8>> =
+            values.iter().map(|&v| if v.fract() == 0.0 && (-128.0..=255.0).contains(&v) { Some(v as i64 as u8) } else { None }).collect();
+        let text =
+            bytes.and_then(|b| String::from_utf8(b).ok()).ok_or_else(|| cx.err_at(arr.offset, format!("{what} is not UTF-8 text")))?;
         out.push((key.to_string(), text));
     }
     Ok(out)
