@@ -195,6 +195,12 @@ impl LoadError {
     }
 }
 
+/// Set the tip load of `ridge` to C_P = `load` (docs/model.md §4), centred on the sharp-fold
+/// vertex positions, so its energies and fields are those of a state at that load.
+pub fn set_load(ridge: &mut Ridge, load: f64) {
+    ridge.model.load = Some(TipLoad { strength: load, centres: tip_centres(ridge) });
+}
+
 /// The sharp-fold vertex positions A₀, B₀: the centres of the tip potential.
 pub fn tip_centres(ridge: &Ridge) -> [crate::vec3::Vec3; 2] {
     [ridge.geometry.vertex_line(-1).0, ridge.geometry.vertex_line(1).0]
@@ -292,8 +298,7 @@ enum Continued {
 
 impl LoadRun<'_> {
     fn set_load(&mut self, load: f64) {
-        let centres = tip_centres(self.ridge);
-        self.ridge.model.load = Some(TipLoad { strength: load, centres });
+        set_load(self.ridge, load);
     }
 
     /// The certified equilibrium at this load from `from`, with its observables.

@@ -132,7 +132,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     };
     let bar = if super::show_progress(a.quiet, a.json) { indicatif::ProgressBar::new_spinner() } else { indicatif::ProgressBar::hidden() };
     let mut on_step = |s: &LoadStep| {
-        let e = s.energies.bending + s.energies.stretching;
+        let e = s.energies.elastic();
         bar.set_message(format!("C_P = {:.3e}  Δ = {:.4e}  E = {e:.5}  {}", s.load, s.delta, if s.buckled { "buckled" } else { "" }));
         bar.tick();
     };

@@ -88,6 +88,13 @@ pub struct Energies {
     pub total: f64,
 }
 
+impl Energies {
+    /// The sheet's own energy E = E_B + E_S, without the tip potential (docs/model.md §6).
+    pub fn elastic(&self) -> f64 {
+        self.bending + self.stretching
+    }
+}
+
 /// Which Hessian to assemble.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum HessianKind {

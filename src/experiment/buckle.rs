@@ -5,7 +5,7 @@
 use super::finite;
 use crate::analysis::{QuadraticFit, quadratic_fit, quadratic_fit_fixed_e0};
 use crate::config::{Ridge, RidgeConfig};
-use crate::energy::{Energies, TipLoad};
+use crate::energy::Energies;
 use crate::load::{Checkpoint, LoadPath, LoadRun, LoadSettings, LoadStep};
 use crate::observe::{RidgeProfile, ridge_profile};
 use crate::solve::SolveSettings;
@@ -163,16 +163,7 @@ pub struct NamedState {
     pub profile: RidgeProfile,
 }
 
-/// The energy of the sheet itself (bending + stretching, no tip potential).
-fn sheet_energy(e: &Energies) -> f64 {
-    e.bending + e.stretching
-}
-
-/// Set the tip load of `ridge` to a step's C_P (so energies and fields of its state are that
-/// state's).
-pub fn set_load(ridge: &mut Ridge, load: f64) {
-    ridge.model.load = Some(TipLoad { strength: load, centres: crate::load::tip_centres(ridge) });
-}
+pub use crate::load::set_load;
 
 fn profile_of(ridge: &mut Ridge, step: &LoadStep) -> RidgeProfile {
     set_load(ridge, step.load);
@@ -228,7 +219,7 @@ pub fn buckle_resumable(
         (path, controlled)
     };
     let config = ridge.config;
-    let e_rest = sheet_energy(&path.rest.energies);
+    let e_rest = path.rest.energies.elastic();
     let rest_profile = profile_of(ridge, &path.rest);
     let mut states = vec![NamedState { name: "rest".into(), step: path.rest.clone(), profile: rest_profile }];
     let mut summary = BuckleSummary {
@@ -264,7 +255,7 @@ pub fn buckle_resumable(
         let (th, bk) = (&path.steps[ti], &path.steps[bi]);
         let th_profile = profile_of(ridge, th);
         let bk_profile = profile_of(ridge, bk);
-        let e_c = sheet_energy(&th.energies);
+        let e_c = th.energies.elastic();
         summary.threshold = Some(ThresholdSummary {
             load: th.load,
             delta: th.delta,
@@ -279,7 +270,7 @@ pub fn buckle_resumable(
         summary.buckled_state = Some(StateSummary {
             load: bk.load,
             delta: bk.delta,
-            energy: sheet_energy(&bk.energies),
+            energy: bk.energies.elastic(),
             energies: bk.energies,
             ridge_strain_mid: bk.ridge_strain,
         });
@@ -289,7 +280,7 @@ pub fn buckle_resumable(
         summary.buckle_position = finite(bk_profile.buckle_position());
         // E(Δ) over the rest state and the pre-buckled path up to the threshold.
         let pre: Vec<&LoadStep> = std::iter::once(&path.rest).chain(path.steps[..=ti].iter().filter(|s| !s.buckled)).collect();
-        let (d, e): (Vec<f64>, Vec<f64>) = pre.iter().map(|s| (s.delta, sheet_energy(&s.energies))).unzip();
+        let (d, e): (Vec<f64>, Vec<f64>) = pre.iter().map(|s| (s.delta, s.energies.elastic())).unzip();
         summary.fit = quadratic_fit(&d[1..], &e[1..]);
         summary.fit_fixed_e0 = quadratic_fit_fixed_e0(&d[1..], &e[1..], e_rest);
         if let Some(f) = summary.fit {
@@ -306,7 +297,7 @@ pub fn buckle_resumable(
                 delta: s.delta,
                 delta_scaled: s.delta * config.lambda.powf(-2.0 / 3.0),
                 load: s.load,
-                energy: sheet_energy(&s.energies),
+                energy: s.energies.elastic(),
                 energies: s.energies,
                 ridge_strain_mid: s.ridge_strain,
                 max_ratio: profile.max_ratio(),

@@ -144,7 +144,7 @@ pub fn collapse(
                 scaled_delta: s,
                 delta: step.delta,
                 load: step.load,
-                energy: step.energies.bending + step.energies.stretching,
+                energy: step.energies.elastic(),
                 v_scaled: points.iter().map(|p| p.0).collect(),
                 curvature_scaled: points.iter().map(|p| p.1).collect(),
             });

@@ -238,7 +238,7 @@ impl ModesSummary {
             "  equilibrium: C_P = {:.4e}  Δ = {:.5e}  E = {:.6}  {}{}  ({} Newton solves, {:.1} s)\n",
             self.load,
             self.delta,
-            self.energies.bending + self.energies.stretching,
+            self.energies.elastic(),
             if self.stable { "certified minimum" } else { "NOT a certified minimum" },
             if self.buckled { ", buckled" } else { "" },
             self.solves.equilibrium_newton_solves,
