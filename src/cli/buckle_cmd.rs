@@ -123,11 +123,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         let (q, scale) = a.threads.run(|| crate::experiment::buckle::make_shell(&mut ridge, &relaxation))??;
         (q, LoadSettings { energy_scale: Some(scale), ..load })
     } else {
-        let q = match (from_q, a.start) {
-            (Some(q), _) => q,
-            (None, Start::Sharp) => vec![0.0; ridge.model.n_dofs()],
-            (None, _) => ridge.rest_guess(),
-        };
+        let q = from_q.unwrap_or_else(|| a.start.state(&ridge));
         (q, load)
     };
     let bar = if super::show_progress(a.quiet, a.json) { indicatif::ProgressBar::new_spinner() } else { indicatif::ProgressBar::hidden() };

@@ -219,8 +219,7 @@ pub fn write_file(path: &std::path::Path, text: &str) -> Result<(), CliError> {
 
 /// Write a typed result as pretty JSON, atomically.
 pub fn write_json(path: &std::path::Path, value: &impl serde::Serialize) -> Result<(), CliError> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| crate::Error::Failed(format!("{}: {e}", path.display())))?;
-    write_file(path, &text)
+    crate::io::write_json(path, value)
 }
 
 /// Check, before any computation, that the output directory can be created and written:

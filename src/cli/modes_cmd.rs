@@ -5,7 +5,6 @@
 
 use super::{CliError, RidgeArgs, print_json};
 use crate::error::{InputError, in_range};
-use crate::io::vtu::DataArray;
 use crate::load::{LoadError, LoadRun, LoadSettings, LoadStep};
 use crate::modes::{EigenMethod, MAX_DENSE_DOFS, Metric, ModeSettings, ModesSummary, lowest_modes, mode_rows};
 use crate::solve::SolveSettings;
@@ -121,12 +120,8 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
     let summary = ModesSummary::new(&ridge, &state, &modes, &settings, rows.iter().map(|r| r.0.clone()).collect(), (solves, seconds));
     let json = serde_json::to_value(&summary).unwrap_or_default();
     // modes.vtu: the state, and per mode its normal displacement and 3-D displacement.
-    let mut vtu = crate::io::state::sheet_vtu(ridge.model.sheet(), &ridge.model.sheet().positions(&state.q), &json);
-    for (j, (_, shape)) in rows.iter().enumerate() {
-        vtu.point_data.push(DataArray { name: format!("mode_{}", j + 1), components: 1, values: shape.normal.clone() });
-        let values = shape.displacement.iter().flatten().copied().collect();
-        vtu.point_data.push(DataArray { name: format!("mode_{}_vector", j + 1), components: 3, values });
-    }
+    let shapes: Vec<_> = rows.iter().map(|r| &r.1).collect();
+    let vtu = crate::io::state::modes_vtu(&ridge, &state.q, &shapes, &json);
     a.output.write_vtu(&a.out.join("modes.vtu"), &vtu)?;
     super::write_csv(&a.out.join("modes.csv"), &summary.csv(), &serde_json::json!({ "config": config, "metric": settings.metric }))?;
     super::write_file(&a.out.join("summary.json"), &serde_json::to_string_pretty(&json).unwrap_or_default())?;

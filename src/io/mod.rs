@@ -11,6 +11,12 @@ use std::fs::{self, File};
 use std::io::{self, Write};
 use std::path::Path;
 
+/// Write a typed result as pretty JSON, atomically ([`write_atomic`]); a failure names the file.
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), crate::Error> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| crate::Error::Failed(format!("{}: {e}", path.display())))?;
+    write_atomic(path, text.as_bytes()).map_err(|e| crate::Error::io(path, e))
+}
+
 /// Write bytes atomically: write to a temp file in the same directory
 /// (`name.tmp.<pid>`), fsync, then rename over the target. Creates the parent
 /// directory if missing.

@@ -75,6 +75,18 @@ pub fn state_vtu(ridge: &Ridge, q: &[f64], summary: &impl Serialize) -> VtuMesh 
     vtu
 }
 
+/// The .vtu of a normal-mode analysis: the state's sheet ([`sheet_vtu`]) with, per mode j,
+/// its normal displacement `mode_j` and 3-D displacement `mode_j_vector` as point fields.
+pub fn modes_vtu(ridge: &Ridge, q: &[f64], shapes: &[&crate::modes::ModeShape], summary: &impl Serialize) -> VtuMesh {
+    let mut vtu = sheet_vtu(ridge.model.sheet(), &ridge.model.sheet().positions(q), summary);
+    for (j, shape) in shapes.iter().enumerate() {
+        vtu.point_data.push(DataArray { name: format!("mode_{}", j + 1), components: 1, values: shape.normal.clone() });
+        let values = shape.displacement.iter().flatten().copied().collect();
+        vtu.point_data.push(DataArray { name: format!("mode_{}_vector", j + 1), components: 3, values });
+    }
+    vtu
+}
+
 /// Write [`state_vtu`] of `ridge` at `q` to `path`, atomically, in the default format
 /// (compressed binary; see [`super::vtu::write_vtu`]).
 pub fn write_state_vtu(path: &Path, ridge: &Ridge, q: &[f64], summary: &impl Serialize) -> Result<(), VtuError> {

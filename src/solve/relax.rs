@@ -40,6 +40,17 @@ impl std::str::FromStr for Start {
     }
 }
 
+impl Start {
+    /// The starting state on `ridge`: the outward guess ([`Ridge::rest_guess`]; also for `Both`,
+    /// whose outward half it is) or the plain sharp fold.
+    pub fn state(self, ridge: &Ridge) -> Vec<f64> {
+        match self {
+            Start::Sharp => vec![0.0; ridge.model.n_dofs()],
+            Start::Outward | Start::Both => ridge.rest_guess(),
+        }
+    }
+}
+
 /// Thickness continuation: below `below`, relax the same ridge at λ·`step` first (recursively)
 /// and start from that state, interpolated.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -8,17 +8,14 @@ use crate::experiment::relax::RelaxSummary;
 use crate::load::{LoadError, LoadRun, LoadSettings, LoadStep};
 use crate::modes::{ModeSettings, ModesSummary, lowest_modes, mode_rows};
 use crate::solve::SolveSettings;
-use crate::solve::relax::{Continuation, Relaxation, Start};
+use crate::solve::relax::{Continuation, Relaxation};
 use std::path::Path;
 
 fn write(path: &Path, text: &str) -> Result<(), crate::Error> {
     crate::io::write_atomic(path, text.as_bytes()).map_err(|e| crate::Error::io(path, e))
 }
 
-fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), crate::Error> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| crate::Error::Failed(format!("{}: {e}", path.display())))?;
-    write(path, &text)
-}
+use crate::io::write_json;
 
 /// The solver settings of a case at `threads` threads.
 pub fn solve_settings(config: &CaseConfig, threads: usize) -> SolveSettings {
@@ -77,10 +74,7 @@ pub fn load_settings(b: &BuckleProtocol) -> LoadSettings {
 
 fn buckle_case(config: &CaseConfig, b: &BuckleProtocol, mut ridge: Ridge, dir: &Path, threads: usize) -> Result<(), crate::Error> {
     let load = load_settings(b);
-    let start = match config.start {
-        Start::Sharp => vec![0.0; ridge.model.n_dofs()],
-        _ => ridge.rest_guess(),
-    };
+    let start = config.start.state(&ridge);
     let mut quiet = |_: &LoadStep| {};
     let mut run = buckle(&mut ridge, &start, solve_settings(config, threads), load, &b.at_delta, &mut quiet)?;
     run.summary.start = Some(config.start);
@@ -105,10 +99,7 @@ fn modes(config: &CaseConfig, p: &ModesProtocol, mut ridge: Ridge, dir: &Path, t
         return Err(crate::error::InputError::new("protocol.count", format!("got {}, the mesh has {dofs} dofs", settings.count)).into());
     }
     let t0 = std::time::Instant::now();
-    let start = match config.start {
-        Start::Sharp => vec![0.0; dofs],
-        _ => ridge.rest_guess(),
-    };
+    let start = config.start.state(&ridge);
     let load = LoadSettings { growth: p.growth, ..Default::default() };
     let mut quiet = |_: &LoadStep| {};
     let (state, solves) = {
@@ -129,12 +120,8 @@ fn modes(config: &CaseConfig, p: &ModesProtocol, mut ridge: Ridge, dir: &Path, t
     let rows = mode_rows(&ridge.model, &state.q, &modes);
     let summary = ModesSummary::new(&ridge, &state, &modes, &settings, rows.iter().map(|r| r.0.clone()).collect(), (solves, seconds));
     let json = serde_json::to_value(&summary).unwrap_or_default();
-    let mut vtu = crate::io::state::sheet_vtu(ridge.model.sheet(), &ridge.model.sheet().positions(&state.q), &json);
-    for (j, (_, shape)) in rows.iter().enumerate() {
-        vtu.point_data.push(crate::io::vtu::DataArray { name: format!("mode_{}", j + 1), components: 1, values: shape.normal.clone() });
-        let values = shape.displacement.iter().flatten().copied().collect();
-        vtu.point_data.push(crate::io::vtu::DataArray { name: format!("mode_{}_vector", j + 1), components: 3, values });
-    }
+    let shapes: Vec<_> = rows.iter().map(|r| &r.1).collect();
+    let vtu = crate::io::state::modes_vtu(&ridge, &state.q, &shapes, &json);
     crate::io::vtu::write_vtu(&dir.join("modes.vtu"), &vtu)?;
     write(&dir.join("modes.csv"), &summary.csv())?;
     write_json(&dir.join("summary.json"), &summary)
