@@ -43,6 +43,7 @@ pub mod modes;
 pub mod observe;
 pub mod parallel;
 pub mod render;
+pub mod reproduce;
 mod rng;
 pub mod sheet;
 pub mod solve;

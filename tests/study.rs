@@ -75,7 +75,7 @@ fn validation_names_the_toml_path() {
     assert_eq!(bad(&format!("[axes]\nlambda = {{ from = 1e-2, to = 1e-3, count = 0 }}\n{RELAX}")).field, "axes.lambda.count");
     let e = bad(&format!("[axes]\nlambda = 1e-2\nshell = [false, true]\n{RELAX}"));
     assert_eq!(e.field, "axes.shell[1]");
-    assert!(e.message.contains("not yet supported"), "{e}");
+    assert!(e.message.contains("buckle protocol only"), "{e}");
     assert_eq!(bad("[axes]\nlambda = 1e-2\nstart = \"both\"\n[protocol]\nkind = \"buckle\"\n").field, "axes.start[0]");
     assert_eq!(bad("[axes]\nlambda = 1e-2\n[protocol]\nkind = \"buckle\"\ngrowth = 1\n").field, "protocol.growth");
     assert_eq!(bad("[axes]\nlambda = 1e-2\n[protocol]\nkind = \"buckle\"\nat_delta = [0.01, -1]\n").field, "protocol.at_delta[1]");

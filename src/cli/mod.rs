@@ -13,6 +13,7 @@ mod mesh_cmd;
 mod modes_cmd;
 mod relax_cmd;
 mod render_cmd;
+mod reproduce_cmd;
 mod sweep_cmd;
 mod theory_cmd;
 
@@ -73,6 +74,9 @@ pub enum Command {
     Sweep(sweep_cmd::SweepArgs),
     /// Merge a results store into one table (CSV and JSON), one row per case.
     Collect(collect_cmd::CollectArgs),
+    /// The paper's studies in one command: runs them into resumable stores, then writes
+    /// REPORT.md (every claim against the paper, with bands and verdicts) and the figures.
+    Reproduce(reproduce_cmd::ReproduceArgs),
 }
 
 /// What a command can fail with: the library's error, whose class decides the exit code.
@@ -129,6 +133,7 @@ pub fn main() -> ExitCode {
         Command::Render(a) => render_cmd::run(a),
         Command::Sweep(a) => sweep_cmd::run(a),
         Command::Collect(a) => collect_cmd::run(a),
+        Command::Reproduce(a) => reproduce_cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -52,7 +52,7 @@ fn describe(name: &str) -> (Option<&'static str>, Option<&'static str>) {
         "ridge_sign_changes" => ("1", "sign changes of the mode along the ridge"),
         "amplitude" => ("X", "mode amplitude"),
         "amplitude_stiffness" => ("κ/X^2", "stiffness of the mode amplitude"),
-        "s" => ("X", "arc length along the ridge line from its midpoint"),
+        "s" => ("1", "position along the ridge line, 0 at vertex A to 1 at vertex B (segment midpoints)"),
         "strain_ss" => ("1", "longitudinal strain ε_ss on the ridge line"),
         "curvature_perp" => ("1/X", "transverse curvature C_⊥"),
         "curvature_ss" => ("1/X", "longitudinal curvature C_ss"),

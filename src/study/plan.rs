@@ -135,7 +135,8 @@ pub struct Axes {
     /// the relax protocol only).
     #[serde(default = "default_start")]
     pub start: OneOrMany<Start>,
-    /// Shell model (default false). `true` is not supported yet.
+    /// Shell model (default false): `true` makes the relaxed resting ridge the stress-free
+    /// reference state, then loads it (buckle protocol only; `ridgesim buckle --shell`).
     #[serde(default = "default_shell")]
     pub shell: OneOrMany<bool>,
 }
@@ -372,7 +373,7 @@ pub struct CaseConfig {
     pub ridge: RidgeConfig,
     /// Its starting branch.
     pub start: Start,
-    /// Shell model (always false for now).
+    /// Shell model: the relaxed resting ridge is the reference state (buckle protocol).
     pub shell: bool,
     /// The protocol and its settings.
     pub protocol: Protocol,
@@ -532,8 +533,8 @@ impl Plan {
             }
         }
         for (i, &s) in shells.iter().enumerate() {
-            if s {
-                return Err(InputError::new(at("axes.shell", i), "shells are not yet supported (allowed: false)"));
+            if s && !matches!(self.protocol, Protocol::Buckle(_)) {
+                return Err(InputError::new(at("axes.shell", i), "shells are loaded by the buckle protocol only (allowed here: false)"));
             }
         }
         let solver = match self.protocol {

@@ -73,8 +73,16 @@ pub fn load_settings(b: &BuckleProtocol) -> LoadSettings {
 }
 
 fn buckle_case(config: &CaseConfig, b: &BuckleProtocol, mut ridge: Ridge, dir: &Path, threads: usize) -> Result<(), crate::Error> {
-    let load = load_settings(b);
-    let start = config.start.state(&ridge);
+    let mut load = load_settings(b);
+    let start = if config.shell {
+        // As `ridgesim buckle --shell`: the certified resting ridge becomes the reference state.
+        let relaxation = Relaxation { start: config.start, settings: solve_settings(config, threads), ..Default::default() };
+        let (q, scale) = crate::experiment::buckle::make_shell(&mut ridge, &relaxation)?;
+        load.energy_scale = Some(scale);
+        q
+    } else {
+        config.start.state(&ridge)
+    };
     let mut quiet = |_: &LoadStep| {};
     let mut run = buckle(&mut ridge, &start, solve_settings(config, threads), load, &b.at_delta, &mut quiet)?;
     run.summary.start = Some(config.start);
