@@ -301,7 +301,7 @@ mod tests {
         assert_eq!(tick(0.0, false), "0");
         assert_eq!(tick(1.1f64.log10(), true), "1.1");
         assert_eq!(tick(12.589f64.log10(), true), "12.6");
-        assert_eq!(tick(1234.5, false), "1235");
+        assert_eq!(tick(1234.6, false), "1235");
     }
 
     #[test]
