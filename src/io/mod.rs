@@ -1,11 +1,16 @@
-//! File input/output: mesh formats, sheet states as meshes, and crash-safe file writing.
+//! File input/output: mesh formats, sheet states as meshes, and crash-safe file writing:
+//! single files atomically ([`write_atomic`]), one run's result files together
+//! ([`ResultSet`], [`recover`]; see [`commit`]).
 
+pub mod commit;
 pub mod evolver;
 pub mod npy;
 pub mod pvd;
 pub mod state;
 pub mod table;
 pub mod vtu;
+
+pub use commit::{Recovery, ResultSet, recover, roll_forward};
 
 use std::fs::{self, File};
 use std::io::{self, Write};
