@@ -1,10 +1,14 @@
 //! One run's results committed together (issue 14 item 4): `io::ResultSet` stages a run's
 //! files and directories and commits them with a journal; `io::recover` rolls forward a commit
-//! killed at any step, and removes what a run killed before its commit left.
+//! killed at any step, and removes what a run killed before its commit left. Then the real
+//! thing: `ridgesim relax` SIGKILLed at random moments over an earlier result, after which
+//! `summary.json`, `sheet.vtu` and `sheet_npy/` always belong to one run.
 
 use ridgesim::io::{ResultSet, recover, roll_forward};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("ridgesim-commit-{}-{name}", std::process::id()));
@@ -166,4 +170,135 @@ fn recovery_spares_a_running_writer_and_removes_dead_temp_files() {
     assert!(set.remove("a/b").is_err(), "only entries of OUT itself");
     drop(set);
     std::fs::remove_dir_all(&names).unwrap();
+}
+
+// --- the real process --------------------------------------------------------------------
+
+fn ridgesim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ridgesim"))
+}
+
+fn relax(out: &Path, lambda: &str, resolution: &str) -> Command {
+    let mut c = ridgesim();
+    c.args(["relax", "--lambda", lambda, "--resolution", resolution, "--threads", "1", "--npy", "--quiet", "--out"]).arg(out);
+    c.stdout(std::process::Stdio::null());
+    c
+}
+
+/// The summaries that summary.json, sheet.vtu and sheet_npy/index.json of `out` record; they
+/// must be one.
+fn check_one_set(out: &Path) -> f64 {
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let vtu = ridgesim::io::vtu::read_vtu(&out.join("sheet.vtu")).unwrap();
+    let (_, text) = vtu.metadata.iter().find(|(k, _)| k == "summary").unwrap();
+    let in_vtu: serde_json::Value = serde_json::from_str(text).unwrap();
+    assert_eq!(in_vtu, summary, "sheet.vtu and summary.json of different runs");
+    let config = ridgesim::io::state::provenance(&vtu).unwrap().unwrap();
+    assert_eq!(config.lambda, summary["lambda"].as_f64().unwrap());
+    assert_eq!(vtu.points.len() as u64, summary["nodes"].as_u64().unwrap());
+    let index: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("sheet_npy/index.json")).unwrap()).unwrap();
+    assert_eq!(index["metadata"]["summary"], summary, "sheet_npy and summary.json of different runs");
+    let positions = std::fs::metadata(out.join("sheet_npy/positions.npy")).unwrap().len();
+    assert!(positions >= 24 * vtu.points.len() as u64, "positions.npy of another mesh");
+    config.lambda
+}
+
+#[test]
+fn relax_killed_at_random_moments_leaves_one_complete_result() {
+    let out = tmp("killed");
+    let t0 = Instant::now();
+    assert!(relax(&out, "1e-2", "1").status().unwrap().success());
+    assert_eq!(check_one_set(&out), 1e-2);
+    // Each attempt relaxes another λ on a finer mesh (about 0.1 s on an idle machine, the last
+    // third of it writing) and is killed after a seeded random delay of 0.3–1.1 times what an
+    // uninterrupted run takes here and now.
+    let whole = tmp("whole-run");
+    let t = Instant::now();
+    assert!(relax(&whole, "2e-2", "2").status().unwrap().success());
+    let span = t.elapsed().as_micros() as u64;
+    std::fs::remove_dir_all(&whole).unwrap();
+    let lambdas = ["2e-2", "1.5e-2", "3e-2", "1e-2", "2.5e-2"];
+    let mut rng = 0x5eed_u64;
+    let (mut killed, mut mid_commit, mut new_set) = (0, 0, 0);
+    let mut last = 1e-2;
+    for attempt in 0..40 {
+        let lambda = lambdas[attempt % lambdas.len()];
+        rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let delay = Duration::from_micros(span * 3 / 10 + (rng >> 33) % (span * 8 / 10));
+        let mut child = relax(&out, lambda, "2").spawn().unwrap();
+        std::thread::sleep(delay);
+        let finished = child.try_wait().unwrap().is_some();
+        let _ = child.kill(); // SIGKILL
+        child.wait().unwrap();
+        killed += usize::from(!finished);
+        mid_commit += usize::from(hidden(&out).iter().any(|n| n.starts_with(".commit-")));
+        // Recovery: the library call, a reader (energy on the sheet), or the next run itself.
+        match attempt % 3 {
+            0 => {
+                recover(&out).unwrap();
+                assert!(hidden(&out).is_empty(), "{:?}", hidden(&out));
+                let names = std::fs::read_dir(&out).unwrap().flatten().map(|e| e.file_name().into_string().unwrap()).collect::<Vec<_>>();
+                assert!(names.iter().all(|n| !n.contains(".tmp.")), "{names:?}");
+            }
+            1 => {
+                let o = ridgesim().args(["energy", "--json", "--mesh"]).arg(out.join("sheet.vtu")).output().unwrap();
+                assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+                let e: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+                let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+                assert_eq!(e["config"], summary["config"], "energy read the sheet of another run");
+            }
+            _ => {} // the next attempt's own recovery at its start
+        }
+        if attempt % 3 != 2 {
+            let lambda = check_one_set(&out);
+            new_set += usize::from(lambda != last);
+            last = lambda;
+        }
+    }
+    // Finally a run to the end over whatever the last kill left.
+    assert!(relax(&out, "4e-2", "1").status().unwrap().success());
+    assert_eq!(check_one_set(&out), 4e-2);
+    assert!(hidden(&out).is_empty());
+    eprintln!(
+        "a whole run {span} µs; {killed} of 40 runs killed, {mid_commit} of them between journal and its removal, {new_set} changes of set seen"
+    );
+    assert!(killed >= 10, "too few runs were killed before they ended ({killed})");
+    assert!(t0.elapsed() < Duration::from_secs(60));
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn buckle_commits_its_states_series_and_tables_together_and_drops_what_a_rerun_does_not_write() {
+    let out = tmp("buckle");
+    let buckle = |extra: &[&str]| {
+        let mut c = ridgesim();
+        c.args(["buckle", "--lambda", "1.25e-3", "--resolution", "1", "--threads", "1", "--quiet", "--out"]).arg(&out).args(extra);
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    buckle(&["--pvd", "--npy", "--at-delta", "1e-3"]);
+    for f in [
+        "path.pvd",
+        "path/step_0001.vtu",
+        "delta_0.vtu",
+        "profile_delta_0.csv.json",
+        "rest_npy/index.json",
+        "path/step_0001_npy/index.json",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    assert!(hidden(&out).is_empty() && !out.join("checkpoint.json").exists());
+    // The rerun without those options: the states, series and copies of the first run would
+    // describe another run beside the new summary, so they go with the commit.
+    buckle(&[]);
+    let mut names: Vec<String> = std::fs::read_dir(&out).unwrap().flatten().map(|e| e.file_name().into_string().unwrap()).collect();
+    names.sort();
+    let mut want: Vec<String> = vec!["path.csv".into(), "path.csv.json".into(), "summary.json".into()];
+    for s in ["rest", "threshold", "buckled"] {
+        want.extend([format!("{s}.vtu"), format!("profile_{s}.csv"), format!("profile_{s}.csv.json")]);
+        want.extend([format!("bisector_{s}.csv"), format!("bisector_{s}.csv.json")]);
+    }
+    want.sort();
+    assert_eq!(names, want);
+    std::fs::remove_dir_all(&out).unwrap();
 }

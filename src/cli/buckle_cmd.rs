@@ -1,6 +1,6 @@
 //! `ridgesim buckle`: push on the vertices until the ridge buckles (docs/model.md §6–7).
 
-use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_json};
+use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires};
 use crate::experiment::buckle::{BuckleSummary, Buckling, buckle_resumable, path_csv, set_load};
 use crate::load::{Checkpoint, LoadSettings, LoadStep};
 use crate::solve::SolveSettings;
@@ -107,8 +107,8 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         return Err(super::input("from", "a shell is made from the relaxed resting ridge: give --shell or --from, not both"));
     }
     let from = a.from.as_ref().map(|p| super::read_start("from", p, &a.ridge)).transpose()?;
-    super::check_output_dir(&a.out)?;
-    remove_stale_temp_files(&a.out);
+    // Also removes the temp files (`NAME.tmp.PID`) that a killed run left.
+    super::prepare_output_dir(&a.out)?;
     // LoadRun adds the seeded imperfection of `load` to the start itself.
     let (mut ridge, from_q) = match from {
         Some((ridge, q)) => (ridge, Some(q)),
@@ -164,19 +164,22 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     b.summary.start = Some(a.start);
     bar.finish_and_clear();
     let context = serde_json::json!({ "config": b.summary.config, "load": b.summary.load_settings });
-    super::write_csv(&a.out.join("path.csv"), &path_csv(&b.path, load.modes), &context)?;
-    write_states(&a, &mut ridge, &b)?;
+    // Every file of the run committed together, the summary last; the checkpoint of the
+    // finished run goes with the commit.
+    let mut set = super::begin(&a.out)?;
+    set.write_csv("path.csv", &path_csv(&b.path, load.modes), &context)?;
+    write_states(&a, &mut set, &mut ridge, &b)?;
     if a.pvd {
-        write_path_series(&a, &mut ridge, &b)?;
+        write_path_series(&a, &mut set, &mut ridge, &b)?;
     }
-    // The summary last: it describes the files beside it.
     let recorded = super::with_start(&b.summary, a.from.as_deref());
-    write_json(&a.out.join("summary.json"), &recorded)?;
-    // The run is complete: its checkpoint is no longer needed.
-    match std::fs::remove_file(&checkpoint_path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(crate::Error::io(&checkpoint_path, e)),
-        _ => {}
-    }
+    set.write_json("summary.json", &recorded)?;
+    // Outputs of an earlier run into OUT that this one does not write: states of other
+    // --at-delta values, a load-path series without --pvd.
+    let staged = set.entries();
+    set.remove_matching(|n| !staged.iter().any(|s| s == n) && is_buckle_output(n)).map_err(|e| crate::Error::io(&a.out, e))?;
+    set.remove(CHECKPOINT).map_err(|e| crate::Error::io(&checkpoint_path, e))?;
+    super::commit(set)?;
     if !b.summary.buckled {
         return Err(crate::Error::Failed(format!(
             "the ridge did not buckle within {} load steps (last C_P = {:e}); the path was written to {}/path.csv",
@@ -259,36 +262,45 @@ fn read_checkpoint(path: &std::path::Path, configuration: &serde_json::Value) ->
     Ok(Some(stored.checkpoint))
 }
 
-/// Remove the temp files (`NAME.tmp.PID`) that a killed run left in `out` and `out/path`.
-fn remove_stale_temp_files(out: &std::path::Path) {
-    for dir in [out.to_path_buf(), out.join("path")] {
-        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
-        for entry in entries.flatten() {
-            let name = entry.file_name();
-            let stale = name.to_str().is_some_and(|n| n.contains(".tmp.")) && entry.file_type().is_ok_and(|t| t.is_file());
-            if stale {
-                let _ = std::fs::remove_file(entry.path());
-            }
-        }
-    }
+/// Whether `name` in OUT is an output of some `buckle` run that not every run writes: a named
+/// state's files (`rest`, `threshold`, `buckled`, `delta_K`: .vtu, `_npy`, profile and
+/// bisector tables) and the `--pvd` series.
+fn is_buckle_output(name: &str) -> bool {
+    let state = |n: &str| {
+        matches!(n, "rest" | "threshold" | "buckled")
+            || n.strip_prefix("delta_").is_some_and(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
+    };
+    let table = |n: &str| {
+        let stem = n.strip_suffix(".csv.json").or_else(|| n.strip_suffix(".csv"));
+        stem.and_then(|t| t.strip_prefix("profile_").or_else(|| t.strip_prefix("bisector_"))).is_some_and(state)
+    };
+    matches!(name, "path" | "path.pvd")
+        || name.strip_suffix(".vtu").is_some_and(state)
+        || name.strip_suffix("_npy").is_some_and(state)
+        || table(name)
 }
 
 /// Each named state's .vtu and profile CSVs.
-fn write_states(a: &BuckleArgs, ridge: &mut crate::config::Ridge, b: &Buckling) -> Result<(), CliError> {
+fn write_states(a: &BuckleArgs, set: &mut crate::io::ResultSet, ridge: &mut crate::config::Ridge, b: &Buckling) -> Result<(), CliError> {
     let meta = serde_json::json!({ "ridgesim_version": crate::VERSION, "config": b.summary.config, "load": b.summary.load_settings });
     for s in &b.states {
         set_load(ridge, s.step.load);
-        a.output.write_vtu(&a.out.join(format!("{}.vtu", s.name)), &crate::io::state::state_vtu(ridge, &s.step.q, &meta))?;
+        a.output.write_vtu(set, &format!("{}.vtu", s.name), &crate::io::state::state_vtu(ridge, &s.step.q, &meta))?;
         let context = serde_json::json!({ "config": b.summary.config, "state": s.name, "load_cp": s.step.load, "delta": s.step.delta });
-        super::write_csv(&a.out.join(format!("profile_{}.csv", s.name)), &s.profile.ridge_csv(), &context)?;
-        super::write_csv(&a.out.join(format!("bisector_{}.csv", s.name)), &s.profile.bisector_csv(), &context)?;
+        set.write_csv(&format!("profile_{}.csv", s.name), &s.profile.ridge_csv(), &context)?;
+        set.write_csv(&format!("bisector_{}.csv", s.name), &s.profile.bisector_csv(), &context)?;
     }
     Ok(())
 }
 
 /// With --pvd: every load-path state as path/step_NNNN.vtu (0000 = rest) and path.pvd over
 /// them, timestep = C_P.
-fn write_path_series(a: &BuckleArgs, ridge: &mut crate::config::Ridge, b: &Buckling) -> Result<(), CliError> {
+fn write_path_series(
+    a: &BuckleArgs,
+    set: &mut crate::io::ResultSet,
+    ridge: &mut crate::config::Ridge,
+    b: &Buckling,
+) -> Result<(), CliError> {
     let mut entries = Vec::new();
     for (k, step) in std::iter::once(&b.path.rest).chain(&b.path.steps).enumerate() {
         set_load(ridge, step.load);
@@ -297,11 +309,10 @@ fn write_path_series(a: &BuckleArgs, ridge: &mut crate::config::Ridge, b: &Buckl
             "ridgesim_version": crate::VERSION, "config": b.summary.config, "load": b.summary.load_settings,
             "step": k, "load_cp": step.load, "delta": step.delta, "stable": step.stable, "buckled": step.buckled,
         });
-        a.output.write_vtu(&a.out.join(&file), &crate::io::state::state_vtu(ridge, &step.q, &meta))?;
+        a.output.write_vtu(set, &file, &crate::io::state::state_vtu(ridge, &step.q, &meta))?;
         entries.push(crate::io::pvd::PvdEntry { timestep: step.load, file });
     }
-    let path = a.out.join("path.pvd");
-    crate::io::pvd::write_pvd(&path, &entries).map_err(|e| crate::Error::io(&path, e))
+    set.write_pvd("path.pvd", &entries)
 }
 
 fn print_buckle(s: &BuckleSummary, out: &std::path::Path) {

@@ -1,7 +1,7 @@
 //! `ridgesim collapse`: the bisector curvature profiles of several thicknesses at equal
 //! Δ·λ^{−2/3}, rescaled (C_⊥·λ^{1/3} against v·λ^{−1/3}), and how well they collapse.
 
-use super::{CliError, RidgeArgs, ThreadArgs, print_json, write_csv, write_json};
+use super::{CliError, RidgeArgs, ThreadArgs, print_json};
 use crate::config::RidgeConfig;
 use crate::experiment::{CollapseRun, collapse};
 use crate::load::LoadSettings;
@@ -51,7 +51,7 @@ pub fn run(a: CollapseArgs) -> Result<(), CliError> {
     }
     crate::error::in_range("v-min", a.v_min, 0.0, 100.0)?;
     crate::error::in_range("v-max", a.v_max, a.v_min + 1e-3, 100.0)?;
-    super::check_output_dir(&a.out)?;
+    super::prepare_output_dir(&a.out)?;
     let show = !a.quiet && !a.json;
     let mut on_run = |r: &CollapseRun| {
         if show {
@@ -64,8 +64,10 @@ pub fn run(a: CollapseArgs) -> Result<(), CliError> {
     let result = a.threads.run(|| collapse(&base, &a.lambdas, &a.scaled, &load, &solve, a.v_min, a.v_max, &mut on_run))??;
     let summary = result.summary(&base, &a.lambdas, &a.scaled, &load, t0.elapsed().as_secs_f64());
     let context = serde_json::json!({ "config": base, "lambdas": a.lambdas, "scaled": a.scaled, "load_settings": load });
-    write_csv(&a.out.join("collapse.csv"), &result.csv(), &context)?;
-    write_json(&a.out.join("summary.json"), &summary)?;
+    let mut set = super::begin(&a.out)?;
+    set.write_csv("collapse.csv", &result.csv(), &context)?;
+    set.write_json("summary.json", &summary)?;
+    super::commit(set)?;
     if a.json {
         print_json(&summary);
         return Ok(());

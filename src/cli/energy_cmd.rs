@@ -91,6 +91,7 @@ pub fn run(a: EnergyArgs) -> Result<(), CliError> {
         crate::error::in_range("lambda", l, 1e-10, 1.0)?;
     }
     let given = Material::new(a.lambda.unwrap_or(DEFAULT_LAMBDA), a.nu.unwrap_or(DEFAULT_NU), a.nu_b.unwrap_or(DEFAULT_NU_B))?;
+    super::settle_input(&a.mesh);
     let vtu = read_vtu(&a.mesh).map_err(mesh_error)?;
     let name = a.mesh.display().to_string();
     let bad = |m: String| -> CliError { InputError::new("mesh", format!("{name}: {m}")).into() };

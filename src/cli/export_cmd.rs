@@ -32,6 +32,7 @@ const STATE_TOLERANCE: f64 = 1e-9;
 /// mismatch is bad input naming `state`; a file that exists but cannot be read is an I/O failure.
 fn read_state(path: &Path, ridge: &Ridge) -> Result<Vec<f64>, CliError> {
     let name = path.display();
+    super::settle_input(path);
     let vtu = read_vtu(path).map_err(|e| match &e {
         VtuError::Io { source, .. } if source.kind() != std::io::ErrorKind::NotFound => e.into(),
         _ => input("state", e.to_string()),

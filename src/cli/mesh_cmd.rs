@@ -49,6 +49,7 @@ struct MeshSummary {
 pub fn run(a: MeshArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
     let ridge = config.build()?;
+    super::prepare_output_dir(&a.out)?;
     let (sheet, mesh) = (&ridge.model.sheet(), &ridge.mesh);
     let q = mesh.mesh.quality();
     let h = crate::mesh::thickness(config.lambda, config.nu);
@@ -75,7 +76,9 @@ pub fn run(a: MeshArgs) -> Result<(), CliError> {
         mesh_file: "mesh.vtu",
     };
     let path = a.out.join(s.mesh_file);
-    a.output.write_vtu(&path, &sheet_vtu(sheet, &sheet.x0, &s))?;
+    let mut set = super::begin(&a.out)?;
+    a.output.write_vtu(&mut set, s.mesh_file, &sheet_vtu(sheet, &sheet.x0, &s))?;
+    super::commit(set)?;
     if a.json {
         print_json(&serde_json::to_value(&s).unwrap_or_default());
         return Ok(());

@@ -1,6 +1,6 @@
 //! The command-line interface: a thin layer over the library. Every subcommand validates its
 //! options through the library's typed configs (one place), prints a human summary or JSON, and
-//! writes results atomically.
+//! commits each run's results together ([`crate::io::ResultSet`]).
 
 mod bench;
 mod buckle_cmd;
@@ -232,6 +232,40 @@ pub fn check_output_dir(dir: &std::path::Path) -> Result<(), CliError> {
     Ok(())
 }
 
+/// [`check_output_dir`], then [`crate::io::recover`]: finish or clean up what a killed run left
+/// in `dir` (a half-done commit is rolled forward, abandoned staging and temp files removed),
+/// so that this run starts from one complete result set. Every command that writes into an
+/// output directory calls this before computing.
+pub fn prepare_output_dir(dir: &std::path::Path) -> Result<(), CliError> {
+    check_output_dir(dir)?;
+    let r = crate::io::recover(dir).map_err(|e| crate::Error::io(dir, e))?;
+    if r.rolled_forward > 0 {
+        eprintln!("ridgesim: finished {} interrupted commit(s) of an earlier run in {}", r.rolled_forward, dir.display());
+    }
+    Ok(())
+}
+
+/// Start the result set of this run in `dir` ([`crate::io::ResultSet`]).
+pub fn begin(dir: &std::path::Path) -> Result<crate::io::ResultSet, CliError> {
+    crate::io::ResultSet::begin(dir).map_err(|e| crate::Error::io(dir, e))
+}
+
+/// Commit a result set: every file in place together, `summary.json` last.
+pub fn commit(set: crate::io::ResultSet) -> Result<(), CliError> {
+    let out = set.out().to_path_buf();
+    set.commit().map_err(|e| crate::Error::io(out, e))
+}
+
+/// Before reading `file` of a result directory: roll forward a commit that a killed run left
+/// there, so that the file belongs to one complete set (best effort: a directory this process
+/// cannot write is read as it is).
+pub(crate) fn settle_input(file: &std::path::Path) {
+    if let Some(dir) = file.parent() {
+        let dir = if dir.as_os_str().is_empty() { std::path::Path::new(".") } else { dir };
+        let _ = crate::io::roll_forward(dir);
+    }
+}
+
 /// An input error naming `field`.
 pub(crate) fn input(field: &str, message: impl Into<String>) -> CliError {
     crate::Error::Input(crate::error::InputError::new(field, message))
@@ -264,27 +298,24 @@ pub struct OutputArgs {
 }
 
 impl OutputArgs {
-    /// Write `mesh` to `path` in the chosen encoding, atomically; with `--npy` also its
-    /// arrays into [`npy_dir`] of `path`.
-    pub fn write_vtu(&self, path: &std::path::Path, mesh: &crate::io::vtu::VtuMesh) -> Result<(), CliError> {
-        crate::io::vtu::write_vtu_as(path, mesh, self.vtu)?;
+    /// Stage `mesh` as `name` (`NAME.vtu`) of `set` in the chosen encoding; with `--npy` also
+    /// its arrays as the directory [`npy_name`] of `name`, and without, an old one of an
+    /// earlier run is removed with the commit (it would describe another state).
+    pub fn write_vtu(&self, set: &mut crate::io::ResultSet, name: &str, mesh: &crate::io::vtu::VtuMesh) -> Result<(), CliError> {
+        set.write_vtu(name, mesh, self.vtu)?;
+        let npy = npy_name(name);
         if self.npy {
-            crate::io::npy::write_npy_dir(&npy_dir(path), mesh)?;
+            set.write_npy_dir(&npy, mesh)?;
+        } else if !npy.contains('/') {
+            set.remove(&npy).map_err(|e| crate::Error::io(set.final_path(&npy), e))?;
         }
         Ok(())
     }
 }
 
-/// The directory of the .npy copies of `DIR/NAME.vtu`: `DIR/NAME_npy`.
-pub fn npy_dir(vtu: &std::path::Path) -> std::path::PathBuf {
-    let stem = vtu.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    vtu.with_file_name(format!("{stem}_npy"))
-}
-
-/// Write a CSV table and its JSON sidecar `NAME.csv.json` (units per column, version,
-/// `context`), atomically; a failure names the file.
-pub fn write_csv(path: &std::path::Path, csv: &str, context: &impl serde::Serialize) -> Result<(), CliError> {
-    crate::io::table::write_csv(path, csv, context).map_err(|e| crate::Error::io(path, e))
+/// The directory of the .npy copies of `NAME.vtu`: `NAME_npy`.
+pub fn npy_name(vtu: &str) -> String {
+    format!("{}_npy", vtu.strip_suffix(".vtu").unwrap_or(vtu))
 }
 
 /// A start state read from a ridgesim .vtu (`--from FILE`): the ridge its provenance records
@@ -294,6 +325,7 @@ pub fn write_csv(path: &std::path::Path, csv: &str, context: &impl serde::Serial
 pub(crate) fn read_start(field: &str, path: &std::path::Path, args: &RidgeArgs) -> Result<(crate::config::Ridge, Vec<f64>), CliError> {
     use crate::io::vtu::VtuError;
     let name = path.display().to_string();
+    settle_input(path);
     let vtu = crate::io::vtu::read_vtu(path).map_err(|e| match &e {
         VtuError::Io { source, .. } if source.kind() != std::io::ErrorKind::NotFound => e.into(),
         _ => input(field, e.to_string()),

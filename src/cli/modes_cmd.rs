@@ -91,7 +91,7 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
     let (load, load_settings, settings) = settings(&a)?;
     let settings = ModeSettings { threads: a.threads.count(), ..settings };
-    super::check_output_dir(&a.out)?;
+    super::prepare_output_dir(&a.out)?;
     let mut ridge = config.build()?;
     let dofs = ridge.model.n_dofs();
     if settings.count > dofs {
@@ -122,9 +122,11 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
     // modes.vtu: the state, and per mode its normal displacement and 3-D displacement.
     let shapes: Vec<_> = rows.iter().map(|r| &r.1).collect();
     let vtu = crate::io::state::modes_vtu(&ridge, &state.q, &shapes, &json);
-    a.output.write_vtu(&a.out.join("modes.vtu"), &vtu)?;
-    super::write_csv(&a.out.join("modes.csv"), &summary.csv(), &serde_json::json!({ "config": config, "metric": settings.metric }))?;
-    super::write_file(&a.out.join("summary.json"), &serde_json::to_string_pretty(&json).unwrap_or_default())?;
+    let mut set = super::begin(&a.out)?;
+    a.output.write_vtu(&mut set, "modes.vtu", &vtu)?;
+    set.write_csv("modes.csv", &summary.csv(), &serde_json::json!({ "config": config, "metric": settings.metric }))?;
+    set.write_json("summary.json", &json)?;
+    super::commit(set)?;
     if a.json {
         print_json(&json);
     } else {

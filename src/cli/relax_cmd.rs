@@ -1,6 +1,6 @@
 //! `ridgesim relax`: the resting ridge, certified (docs/model.md §5), and the resting-ridge study.
 
-use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires, write_json};
+use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires};
 use crate::experiment::relax::RelaxSummary;
 use crate::experiment::sweep::{self, SweepEvent, SweepSummary};
 use crate::solve::relax::{Continuation, Relaxation, Start};
@@ -96,7 +96,7 @@ pub fn run(a: RelaxArgs) -> Result<(), CliError> {
         return run_sweep(&a, config, relaxation);
     }
     let start = a.from.as_ref().map(|p| super::read_start("from", p, &a.ridge)).transpose()?;
-    super::check_output_dir(&a.out)?;
+    super::prepare_output_dir(&a.out)?;
     let (ridge, q0) = match start {
         Some((ridge, q0)) => (ridge, Some(q0)),
         None => (config.build()?, None),
@@ -110,10 +110,12 @@ pub fn run(a: RelaxArgs) -> Result<(), CliError> {
         Err(e) => (e.last_state().cloned().ok_or(e.to_string()).map_err(crate::Error::Failed)?, Some(e)),
     };
     let summary = RelaxSummary::new(&ridge, &m, &relaxation);
-    // The state first, the summary last: a summary always describes the sheet beside it.
+    // Committed together (the summary last): a summary always describes the sheet beside it.
     let recorded = super::with_start(&summary, a.from.as_deref());
-    a.output.write_vtu(&a.out.join("sheet.vtu"), &crate::io::state::state_vtu(&ridge, &m.q, &recorded))?;
-    write_json(&a.out.join("summary.json"), &recorded)?;
+    let mut set = super::begin(&a.out)?;
+    a.output.write_vtu(&mut set, "sheet.vtu", &crate::io::state::state_vtu(&ridge, &m.q, &recorded))?;
+    set.write_json("summary.json", &recorded)?;
+    super::commit(set)?;
     if a.json {
         print_json(&recorded);
     } else {
@@ -155,13 +157,16 @@ fn print_relax(s: &RelaxSummary, out: &std::path::Path) {
 fn run_sweep(a: &RelaxArgs, base: crate::config::RidgeConfig, relaxation: Relaxation) -> Result<(), CliError> {
     let lambdas = a.lambdas.clone().unwrap_or(DEFAULT_LAMBDAS.to_vec());
     crate::error::list("lambdas", &lambdas, |l| crate::config::RidgeConfig { lambda: l, ..base }.validate().map(|_| l))?;
-    super::check_output_dir(&a.out)?;
+    super::prepare_output_dir(&a.out)?;
     let json_path = a.out.join("sweep.json");
     let earlier: Option<SweepSummary> = if a.resume { read_earlier(&json_path)? } else { None };
     let show = !a.quiet && !a.json;
     let mut on_row = |s: &SweepSummary, event: SweepEvent| -> Result<(), CliError> {
-        super::write_csv(&a.out.join("sweep.csv"), &s.csv(), &serde_json::json!({ "config": base, "solver": relaxation }))?;
-        write_json(&json_path, s)?;
+        // The table, its sidecar and sweep.json of every row committed together.
+        let mut set = super::begin(&a.out)?;
+        set.write_csv("sweep.csv", &s.csv(), &serde_json::json!({ "config": base, "solver": relaxation }))?;
+        set.write_json("sweep.json", s)?;
+        super::commit(set)?;
         match event {
             SweepEvent::Resumed(r) if show => eprintln!("  λ = {:.3e}: resumed from {}", r.lambda, json_path.display()),
             SweepEvent::Computed(r) if show => eprintln!(

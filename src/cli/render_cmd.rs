@@ -61,6 +61,7 @@ pub fn run(a: RenderArgs) -> Result<(), CliError> {
     };
     let options = RenderOptions { field: a.field.clone(), log: a.log, mirror: a.mirror, width, height, view };
     let name = a.state.display().to_string();
+    super::settle_input(&a.state);
     let vtu = read_vtu(&a.state).map_err(|e| -> CliError {
         match &e {
             VtuError::Io { source, .. } if source.kind() != std::io::ErrorKind::NotFound => e.into(),
