@@ -169,9 +169,11 @@ pub fn excess(c: &BuckleCase) -> f64 {
     c.summary.energy_ratio.map_or(f64::NAN, |r| r - 1.0)
 }
 
-/// Where a ridge case's curves live: thickness study cases on one branch.
+/// The load paths against λ from one resting branch: the `thickness` study (outward) or the
+/// `sharp` study.
 pub fn branch<'a>(data: &'a Data, start: Start) -> Vec<&'a BuckleCase> {
-    data.cases("thickness", |c| c.config.start == start)
+    let study = if start == Start::Sharp { "sharp" } else { "thickness" };
+    data.cases(study, |c| c.config.start == start)
 }
 
 /// |C_⊥| near the ridge midpoint of a named state: the mean over the two segments either side
@@ -247,12 +249,21 @@ pub fn claims(data: &Data) -> Vec<Claim> {
         -0.32,
         0.03,
     ));
-    let threshold: Vec<(f64, f64)> = outward.iter().map(|c| (c.lambda(), e_c(c))).collect();
-    out.push(Claim::new("threshold_exponent", "threshold energy E_c ∝ λ^b (outward branch)", "b = −0.31", "±0.03", "thickness").exponent(
-        fit(&threshold),
-        -0.31,
-        0.03,
-    ));
+    for (name, cases, source) in [("", &outward, "thickness"), ("_sharp", &sharp, "sharp")] {
+        let threshold: Vec<(f64, f64)> = cases.iter().map(|c| (c.lambda(), e_c(c))).collect();
+        let which = if name.is_empty() { "outward" } else { "sharp-fold" };
+        out.push(
+            Claim::new(
+                &format!("threshold_exponent{name}"),
+                &format!("threshold energy E_c ∝ λ^b ({which} branch)"),
+                "b = −0.31",
+                "±0.03",
+                source,
+            )
+            .exponent(fit(&threshold), -0.31, 0.03),
+        );
+    }
+    let study = |name: &str| if name == "sharp" { "sharp" } else { "thickness" };
     for (name, cases) in [("outward", &outward), ("sharp", &sharp)] {
         let ex: Vec<f64> = cases.iter().map(|c| excess(c)).collect();
         let m = mean(&ex);
@@ -262,7 +273,7 @@ pub fn claims(data: &Data) -> Vec<Claim> {
                 &format!("(E_c − E₀)/E₀, mean ({name} branch)"),
                 "≈ 0.2",
                 "[0.15, 0.25]",
-                "thickness",
+                study(name),
             )
             .within(m, Some(0.2), 0.15, 0.25, |v| {
                 let (lo, hi) = min_max(&ex).unwrap_or((v, v));
@@ -276,7 +287,7 @@ pub fn claims(data: &Data) -> Vec<Claim> {
                 &format!("(E_c − E₀)/E₀ ∝ λ^b ({name} branch)"),
                 "b = 0.05 ± 0.02",
                 "±0.03",
-                "thickness",
+                study(name),
             )
             .exponent(fit(&pts), 0.05, 0.03),
         );

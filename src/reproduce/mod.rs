@@ -75,6 +75,7 @@ struct Axes {
     resting: &'static str,
     resting_resolution: &'static str,
     thickness: &'static str,
+    sharp: &'static str,
     thickness_resolution: &'static str,
     angles_lambda: &'static str,
     angles: &'static str,
@@ -91,6 +92,7 @@ fn axes(scale: Scale) -> Axes {
             resting: "[2e-3, 1.25e-3, 8e-4]",
             resting_resolution: "resolution = [1]\n",
             thickness: "[2e-3, 1.25e-3]",
+            sharp: "[2e-3, 1.25e-3]",
             thickness_resolution: "resolution = [1]\n",
             angles_lambda: "1.25e-3",
             angles: "[90, 126]",
@@ -104,8 +106,10 @@ fn axes(scale: Scale) -> Axes {
             // Relaxation is cheap: the resting study keeps the default resolution of each λ.
             resting: "{ from = 1.25e-3, to = 1.77e-5, count = 6 }",
             resting_resolution: "",
-            thickness: "[1.25e-3, 7.1e-4, 4e-4, 2.2e-4, 1.25e-4, 4e-5]",
-            thickness_resolution: "resolution = [2]\n",
+            thickness: "[1.25e-3, 7.1e-4, 4e-4, 2.2e-4, 1.25e-4, 7e-5, 4e-5]",
+            // The sharp-fold branch gets slow below λ ≈ 1e-4 (at 4e-5, 197 load steps).
+            sharp: "[1.25e-3, 7.1e-4, 4e-4, 2.2e-4, 1.25e-4]",
+            thickness_resolution: "resolution = [1]\n",
             angles_lambda: "5.6e-4",
             angles: "{ from = 90, to = 126, count = 5 }",
             long: "[1.25e-3, 5e-4, 2.5e-4]",
@@ -119,6 +123,7 @@ fn axes(scale: Scale) -> Axes {
             resting: "{ from = 1.25e-3, to = 1.77e-5, count = 8 }",
             resting_resolution: "",
             thickness: "[1.25e-3, 8.8e-4, 5e-4, 2.5e-4, 1.25e-4, 4e-5, 1.77e-5]",
+            sharp: "[1.25e-3, 8.8e-4, 5e-4, 2.5e-4, 1.25e-4, 7e-5]",
             thickness_resolution: "",
             angles_lambda: "5.6e-4",
             angles: "{ from = 90, to = 126, count = 5 }",
@@ -157,9 +162,17 @@ pub fn studies(scale: Scale) -> Result<Vec<Study>, crate::Error> {
         (
             "thickness",
             format!(
-                "description = \"The load path to buckling against λ on both resting branches: E₀, E_c, Δ_c, Γ, ε/(hC), position\"\n\
-                 [axes]\nlambda = {}\n{}start = [\"outward\", \"sharp\"]\n[protocol]\nkind = \"buckle\"\n",
+                "description = \"The load path to buckling against λ from the outward resting branch: E₀, E_c, Δ_c, Γ, ε/(hC), position\"\n\
+                 [axes]\nlambda = {}\n{}[protocol]\nkind = \"buckle\"\n",
                 a.thickness, a.thickness_resolution
+            ),
+        ),
+        (
+            "sharp",
+            format!(
+                "description = \"The same from the other resting branch (the relaxed plain sharp fold, flanks inward)\"\n\
+                 [axes]\nlambda = {}\n{}start = \"sharp\"\n[protocol]\nkind = \"buckle\"\n",
+                a.sharp, a.thickness_resolution
             ),
         ),
         (
