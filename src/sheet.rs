@@ -217,8 +217,9 @@ pub fn bending_fit(own: [[f64; 2]; 3], opp: [[f64; 2]; 3]) -> Option<(Mat3, f64)
     Some((k, condition))
 }
 
-/// Orthonormal basis of the directions orthogonal to the given unit normals.
-fn free_basis(normals: &[Vec3]) -> Result<(u8, [Vec3; 3]), String> {
+/// Orthonormal basis of the directions orthogonal to the given unit normals (k = 0 when they
+/// span space: a fixed node, an error unless `allow_fixed`).
+fn free_basis(normals: &[Vec3], allow_fixed: bool) -> Result<(u8, [Vec3; 3]), String> {
     let mut ortho: Vec<Vec3> = Vec::new();
     for &n in normals {
         let mut v = n;
@@ -243,10 +244,22 @@ fn free_basis(normals: &[Vec3]) -> Result<(u8, [Vec3; 3]), String> {
             k += 1;
         }
     }
-    if k == 0 {
+    if k == 0 && !allow_fixed {
         return Err("its mirror planes leave it no freedom to move".into());
     }
     Ok((k as u8, basis))
+}
+
+/// Project a point onto the intersection of planes: a few sweeps of alternating projection are
+/// exact for one plane and converge for two or three independent ones.
+fn project(mut x: Vec3, on: &[usize], planes: &[Plane]) -> Vec3 {
+    for _ in 0..200 {
+        for &p in on {
+            let d = planes[p].signed_distance(x);
+            x = sub(x, scale(d, planes[p].normal));
+        }
+    }
+    x
 }
 
 impl Sheet {
@@ -258,6 +271,28 @@ impl Sheet {
         start: Vec<Vec3>,
         planes: Vec<Plane>,
         edge_plane: &dyn Fn(usize, usize) -> Option<usize>,
+    ) -> Result<Sheet, SheetError> {
+        Sheet::with_node_planes(mesh, start, planes, edge_plane, &|_| Vec::new(), &|own, _, _| own)
+    }
+
+    /// [`Sheet::new`] with two more choices.
+    /// - Extra planes per node (indices into `planes`): node `i` is also confined to each plane
+    ///   of `node_planes_extra(i)`, which (unlike an edge's plane) gives no mirror ghost to the
+    ///   bending stencils — a prescribed displacement, not a symmetry. A node whose planes leave
+    ///   it no freedom is fixed at its (projected) start, with no dofs.
+    /// - Which node's mirror image stands across a mirror edge (a, b) opposite a triangle's own
+    ///   vertex `own`: `mirror_ghost(own, a, b)` (in [`Sheet::new`], `own` itself). The ghost's
+    ///   material point is that node's reflected across the edge line. On a structured mesh with
+    ///   one diagonal direction, the node that completes the parallelogram a + b − own once
+    ///   mirrored makes the boundary stencil the interior one, so that a uniform state of the
+    ///   unfolded sheet is exactly an equilibrium (`experiment::cylinder`).
+    pub fn with_node_planes(
+        mesh: Mesh,
+        start: Vec<Vec3>,
+        planes: Vec<Plane>,
+        edge_plane: &dyn Fn(usize, usize) -> Option<usize>,
+        node_planes_extra: &dyn Fn(usize) -> Vec<usize>,
+        mirror_ghost: &dyn Fn(usize, usize, usize) -> usize,
     ) -> Result<Sheet, SheetError> {
         mesh.check()?;
         let n = mesh.material.len();
@@ -279,6 +314,14 @@ impl Sheet {
                 }
             }
         }
+        let extra: Vec<Vec<usize>> = (0..n).map(node_planes_extra).collect();
+        for (list, more) in node_planes.iter_mut().zip(&extra) {
+            for &p in more {
+                if !list.contains(&p) {
+                    list.push(p);
+                }
+            }
+        }
         // Reduced coordinates.
         let mut dof_offset = Vec::with_capacity(n);
         let mut dof_count = Vec::with_capacity(n);
@@ -287,15 +330,8 @@ impl Sheet {
         let mut n_dofs = 0;
         for node in 0..n {
             let normals: Vec<Vec3> = node_planes[node].iter().map(|&p| planes[p].normal).collect();
-            let (k, b) = free_basis(&normals).map_err(|message| SheetError::Constraint { node, message })?;
-            // Project the start onto the planes: a few sweeps of alternating projection are exact
-            // for one plane and converge for two non-parallel ones.
-            for _ in 0..200 {
-                for &p in &node_planes[node] {
-                    let d = planes[p].signed_distance(x0[node]);
-                    x0[node] = sub(x0[node], scale(d, planes[p].normal));
-                }
-            }
+            let (k, b) = free_basis(&normals, !extra[node].is_empty()).map_err(|message| SheetError::Constraint { node, message })?;
+            x0[node] = project(x0[node], &node_planes[node], &planes);
             dof_offset.push(n_dofs);
             dof_count.push(k);
             basis.push(b);
@@ -327,13 +363,17 @@ impl Sheet {
                         opposite[k] = Opposite::Node(other);
                         opp_material[k] = mesh.material[other];
                     }
-                    None => {
-                        opp_material[k] = reflect_2d(own_x, mesh.material[a], mesh.material[b]);
-                        opposite[k] = match boundary_plane.get(&key) {
-                            Some(&plane) => Opposite::Mirror { node: tri[k], plane },
-                            None => Opposite::Free,
-                        };
-                    }
+                    None => match boundary_plane.get(&key) {
+                        Some(&plane) => {
+                            let node = mirror_ghost(tri[k], a, b);
+                            opp_material[k] = reflect_2d(mesh.material[node], mesh.material[a], mesh.material[b]);
+                            opposite[k] = Opposite::Mirror { node, plane };
+                        }
+                        None => {
+                            opp_material[k] = reflect_2d(own_x, mesh.material[a], mesh.material[b]);
+                            opposite[k] = Opposite::Free;
+                        }
+                    },
                 }
             }
             let (fit, condition) = bending_fit(x, opp_material).ok_or(SheetError::BendingFit { triangle: t, condition: f64::INFINITY })?;
@@ -358,6 +398,19 @@ impl Sheet {
         };
         sheet.elements = (0..sheet.mesh.triangles.len()).map(|t| sheet.element(t)).collect();
         Ok(sheet)
+    }
+
+    /// Move plane `plane` to pass through `point` (its normal unchanged) and the start
+    /// positions of the nodes confined to it with it: a prescribed boundary displacement (the
+    /// cylinder's end, `experiment::cylinder`). Bases, stencils and the Hessian pattern stay
+    /// valid; a state q now means x₀ + P q with the new x₀.
+    pub fn move_plane(&mut self, plane: usize, point: Vec3) {
+        self.planes[plane].point = point;
+        for node in 0..self.n_nodes() {
+            if self.node_planes[node].contains(&plane) {
+                self.x0[node] = project(self.x0[node], &self.node_planes[node], &self.planes);
+            }
+        }
     }
 
     /// The ridge of docs/model.md §2 in its sharp-fold start.

@@ -160,6 +160,12 @@ impl Model {
         &self.sheet
     }
 
+    /// Move one of the sheet's planes to pass through `point` ([`Sheet::move_plane`]): a
+    /// prescribed boundary displacement. The pattern is unchanged.
+    pub fn move_plane(&mut self, plane: usize, point: Vec3) {
+        self.sheet.move_plane(plane, point);
+    }
+
     /// Sparsity pattern of the Hessian and the element colouring.
     pub fn pattern(&self) -> &HessianPattern {
         &self.pattern

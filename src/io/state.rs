@@ -55,9 +55,14 @@ pub fn sheet_vtu(sheet: &Sheet, x: &[Vec3], summary: &impl Serialize) -> VtuMesh
 /// per unit material area), `strain` (Green strain ε₁₁, ε₁₂, ε₂₂) and `curvature` (C₁₁, C₁₂,
 /// C₂₂), both in material coordinates.
 pub fn state_vtu(ridge: &Ridge, q: &[f64], summary: &impl Serialize) -> VtuMesh {
-    let sheet = &ridge.model.sheet();
+    model_state_vtu(&ridge.model, q, summary)
+}
+
+/// [`state_vtu`] of any model (a ridge's, a cylinder's): the same point and cell fields.
+pub fn model_state_vtu(model: &crate::energy::Model, q: &[f64], summary: &impl Serialize) -> VtuMesh {
+    let sheet = &model.sheet();
     let x = sheet.positions(q);
-    let f = ridge.model.triangle_fields(q);
+    let f = model.triangle_fields(q);
     let mut vtu = sheet_vtu(sheet, &x, summary);
     vtu.point_data.push(DataArray {
         name: "displacement".into(),
