@@ -157,6 +157,11 @@ fn every_bad_input_exits_2_with_one_line_and_writes_nothing() {
     add(&["modes", "--threads", "0"], "threads");
     add(&["collapse", "--lambdas", "nan"], "lambdas");
     add(&["collapse", "--scaled", "0.2,0.2"], "scaled");
+    add(&["cylinder", "--radius", "-1"], "radius");
+    add(&["cylinder", "--radius", "0.16", "--lambda", "nan"], "lambda");
+    add(&["cylinder", "--radius", "0.16", "--sector-deg", "inf"], "sector-deg");
+    add(&["cylinder", "--radius", "0.16", "--ends", "free"], "ends");
+    add(&["cylinder", "--radius", "0.16", "--resolution", "1"], "resolution");
     add(&["mesh", "--resolution", "0"], "resolution");
     add(&["mesh", "--no-such-option"], "no-such-option");
     // energy: options before the file, then the files.

@@ -7,6 +7,7 @@ mod buckle_cmd;
 mod collapse_cmd;
 mod collect_cmd;
 mod config_file;
+mod cylinder_cmd;
 mod energy_cmd;
 mod export_cmd;
 mod mesh_cmd;
@@ -59,6 +60,9 @@ pub enum Command {
     /// The cylinder theory of docs/model.md §8 as numbers: classical stress and strain,
     /// wavelengths, mode-stiffness estimates, the second-curvature correction.
     Theory(theory_cmd::TheoryArgs),
+    /// A thin cylindrical shell compressed axially: its buckling strain by load stepping and the
+    /// Hessian's inertia, against the classical h/(R√(3(1−ν²))) (docs/model.md "The cylinder").
+    Cylinder(cylinder_cmd::CylinderArgs),
     /// Print a command's defaults as a TOML config (`ridgesim config --print relax`); every
     /// command takes `--config FILE.toml` with the same keys, command-line options overriding it.
     Config(config_file::ConfigArgs),
@@ -119,6 +123,7 @@ pub fn main() -> ExitCode {
         Command::Collapse(a) => collapse_cmd::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Theory(a) => theory_cmd::run(a),
+        Command::Cylinder(a) => cylinder_cmd::run(a),
         Command::Config(a) => {
             if !a.print {
                 Err(input("print", "say what to do: ridgesim config --print COMMAND"))

@@ -3,10 +3,13 @@
 //! - [`relax`]: the summary of a resting ridge ([`relax::RelaxSummary`]);
 //! - [`sweep`]: the resting-ridge study over λ with its power-law fit, resumable;
 //! - [`buckle`]: the load path to the buckling threshold and its observables;
-//! - [`collapse`](mod@collapse): the bisector-profile collapse at equal Δ·λ^{−2/3}.
+//! - [`collapse`](mod@collapse): the bisector-profile collapse at equal Δ·λ^{−2/3};
+//! - [`cylinder`](mod@cylinder): a thin cylindrical shell compressed axially, its buckling strain
+//!   against the classical value.
 
 pub mod buckle;
 pub mod collapse;
+pub mod cylinder;
 pub mod relax;
 pub mod sweep;
 

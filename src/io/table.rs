@@ -61,6 +61,13 @@ fn describe(name: &str) -> (Option<&'static str>, Option<&'static str>) {
         "scaled_delta" => ("1", "Δ λ^(−2/3)"),
         "v_scaled" => ("1", "v λ^(−1/3)"),
         "curvature_scaled" => ("1", "C_⊥ λ^(1/3)"),
+        "strain" => ("1", "axial compression ε = δ/L of the cylinder"),
+        "strain_over_classical" => ("1", "ε/γ_cl, γ_cl = h/(R√(3(1−ν²)))"),
+        "stage" => ("text", "step (load schedule), bisect (threshold refinement) or reference"),
+        "negative_eigenvalues" => ("1", "negative pivots of the exact Hessian's LDLᵀ (empty: breakdown or not converged)"),
+        "converged" => ("bool", "Newton converged on the prebuckled branch"),
+        "gradient_norm" => ("κ/X", "reduced gradient norm"),
+        "ring_deviation" => ("h", "rms departure of the radius from its ring's mean (0 = axisymmetric)"),
         n if n.starts_with("eig_") => ("κ/X^2", "K-th lowest Hessian eigenvalue (plain metric)"),
         _ => return (None, None),
     };
