@@ -2,7 +2,7 @@
 //! load stepping and the Hessian's inertia, against the classical value (docs/model.md "The
 //! cylinder", §8; `experiment::cylinder`).
 
-use super::{CliError, ThreadArgs, print_json, write_json};
+use super::{CliError, ThreadArgs, print_json};
 use crate::experiment::cylinder::{self, BranchPoint, CylinderConfig, CylinderSummary, DEFAULT_RESOLUTION, Ends, Triangulation};
 use std::path::PathBuf;
 
@@ -83,7 +83,7 @@ pub fn run(a: CylinderArgs) -> Result<(), CliError> {
         triangulation: a.triangulation,
     };
     config.validate()?;
-    super::check_output_dir(&a.out)?;
+    super::prepare_output_dir(&a.out)?;
     let show = super::show_progress(a.quiet, a.json);
     let threads = a.threads.count();
     let mut rows: Vec<BranchPoint> = Vec::new();
@@ -112,15 +112,19 @@ pub fn run(a: CylinderArgs) -> Result<(), CliError> {
             if rows.is_empty() || e.class() != crate::ErrorClass::Computation {
                 return Err(e);
             }
-            super::write_csv(&csv_path, &cylinder::path_csv(&rows), &context)?;
+            let mut set = super::begin(&a.out)?;
+            set.write_csv("path.csv", &cylinder::path_csv(&rows), &context)?;
+            super::commit(set)?;
             return Err(crate::Error::Failed(format!("{e}; the path so far was written to {}", csv_path.display())));
         }
     };
     let s = &run.summary;
-    // The state and the table first, the summary last.
-    a.output.write_vtu(&a.out.join(&s.state_file), &cylinder::state_vtu(&run, s))?;
-    super::write_csv(&csv_path, &cylinder::path_csv(&run.path), &context)?;
-    write_json(&a.out.join("summary.json"), s)?;
+    // The state, the table and the summary committed together (summary last).
+    let mut set = super::begin(&a.out)?;
+    a.output.write_vtu(&mut set, &s.state_file, &cylinder::state_vtu(&run, s))?;
+    set.write_csv("path.csv", &cylinder::path_csv(&run.path), &context)?;
+    set.write_json("summary.json", s)?;
+    super::commit(set)?;
     if a.json {
         print_json(s);
     } else {

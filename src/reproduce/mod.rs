@@ -76,6 +76,7 @@ struct Axes {
     resting_resolution: &'static str,
     thickness: &'static str,
     sharp: &'static str,
+    sharp_resolution: &'static str,
     thickness_resolution: &'static str,
     angles_lambda: &'static str,
     angles: &'static str,
@@ -93,6 +94,7 @@ fn axes(scale: Scale) -> Axes {
             resting_resolution: "resolution = [1]\n",
             thickness: "[2e-3, 1.25e-3]",
             sharp: "[2e-3, 1.25e-3]",
+            sharp_resolution: "resolution = [1]\n",
             thickness_resolution: "resolution = [1]\n",
             angles_lambda: "1.25e-3",
             angles: "[90, 126]",
@@ -106,10 +108,14 @@ fn axes(scale: Scale) -> Axes {
             // Relaxation is cheap: the resting study keeps the default resolution of each λ.
             resting: "{ from = 1.25e-3, to = 1.77e-5, count = 6 }",
             resting_resolution: "",
-            thickness: "[1.25e-3, 7.1e-4, 4e-4, 2.2e-4, 1.25e-4, 7e-5, 4e-5]",
-            // The sharp-fold branch gets slow below λ ≈ 1e-4 (at 4e-5, 197 load steps).
+            // Resolution 2 (resolution 1 mis-resolves the threshold below λ ≈ 7e-5: peak
+            // ε/(hC) 1.49 at 4e-5).
+            thickness: "[1.25e-3, 7.1e-4, 4e-4, 2.2e-4, 1.25e-4, 7e-5]",
+            thickness_resolution: "resolution = [2]\n",
+            // The sharp-fold branch is slow below λ ≈ 1e-4 (at 4e-5, 197 load steps) and at
+            // resolution 2: resolution 1 (see `sharp_resolution`).
             sharp: "[1.25e-3, 7.1e-4, 4e-4, 2.2e-4, 1.25e-4]",
-            thickness_resolution: "resolution = [1]\n",
+            sharp_resolution: "resolution = [1]\n",
             angles_lambda: "5.6e-4",
             angles: "{ from = 90, to = 126, count = 5 }",
             long: "[1.25e-3, 5e-4, 2.5e-4]",
@@ -124,6 +130,7 @@ fn axes(scale: Scale) -> Axes {
             resting_resolution: "",
             thickness: "[1.25e-3, 8.8e-4, 5e-4, 2.5e-4, 1.25e-4, 4e-5, 1.77e-5]",
             sharp: "[1.25e-3, 8.8e-4, 5e-4, 2.5e-4, 1.25e-4, 7e-5]",
+            sharp_resolution: "",
             thickness_resolution: "",
             angles_lambda: "5.6e-4",
             angles: "{ from = 90, to = 126, count = 5 }",
@@ -140,10 +147,16 @@ fn axes(scale: Scale) -> Axes {
 pub fn collapse_setup(scale: Scale) -> (Vec<f64>, Vec<f64>, u32) {
     let lambdas = match scale {
         Scale::Smoke => vec![2e-3, 1.25e-3],
-        Scale::Quick => vec![1.25e-3, 5e-4, 2.5e-4, 1.25e-4],
+        Scale::Quick => vec![1.25e-3, 5e-4, 2.5e-4],
         Scale::Full => vec![1.25e-3, 8.8e-4, 6.25e-4, 4.4e-4, 3.1e-4, 2.2e-4, 1.25e-4],
     };
-    (lambdas, vec![0.075, 0.15, 0.225], if scale == Scale::Full { crate::DEFAULT_RESOLUTION } else { 1 })
+    let resolution = match scale {
+        Scale::Smoke => 1,
+        // Resolution 1 spreads the peaks by 14%, resolution 4 by 1–6% (docs/fidelity.md row 4).
+        Scale::Quick => 2,
+        Scale::Full => crate::DEFAULT_RESOLUTION,
+    };
+    (lambdas, vec![0.075, 0.15, 0.225], resolution)
 }
 
 /// The studies of `ridgesim reproduce` (docs/model.md §9), in the order they run.
@@ -172,7 +185,7 @@ pub fn studies(scale: Scale) -> Result<Vec<Study>, crate::Error> {
             format!(
                 "description = \"The same from the other resting branch (the relaxed plain sharp fold, flanks inward)\"\n\
                  [axes]\nlambda = {}\n{}start = \"sharp\"\n[protocol]\nkind = \"buckle\"\n",
-                a.sharp, a.thickness_resolution
+                a.sharp, a.sharp_resolution
             ),
         ),
         (
@@ -257,6 +270,7 @@ impl Report {
 pub fn reproduce(out: &Path, options: &Options, log: &mut dyn FnMut(usize, usize, &str)) -> Result<Report, crate::Error> {
     let t0 = std::time::Instant::now();
     let studies = studies(options.scale)?;
+    crate::io::recover(out).map_err(|e| crate::Error::io(out, e))?;
     let total: usize = studies.iter().map(|s| s.plan.cases().map_or(0, |c| c.len())).sum();
     let mut done = 0;
     let (mut computed, mut skipped, mut failed) = (0, 0, 0);
@@ -291,18 +305,29 @@ pub fn reproduce(out: &Path, options: &Options, log: &mut dyn FnMut(usize, usize
     log(done, total, "report: claims and figures");
     let data = data::Data::load(out, &studies, collapse)?;
     let claims = claims::claims(&data);
-    let figure_dir = out.join("figures");
-    std::fs::create_dir_all(&figure_dir).map_err(|e| crate::Error::io(&figure_dir, e))?;
+    // The report, its tables and figures/ are one result set: a kill leaves the old report or
+    // the new one, never a mixture (crate::io::ResultSet).
+    let io = |e: std::io::Error| crate::Error::io(out, e);
+    let mut set = crate::io::ResultSet::begin(out).map_err(io)?;
+    let staged = set.dir("figures").map_err(io)?;
     let mut figures = Vec::new();
     for figure in plots::figures(&data) {
-        let files = figures::write_figure(&figure, &figure_dir)?;
+        let files = figures::write_figure(&figure, &staged)?;
         figures.push((figure, files));
     }
-    if let Some(f) = plots::render_sheet(&data, &figure_dir)? {
+    if let Some(f) = plots::render_sheet(&data, &staged)? {
         figures.push(f);
     }
+    // Name the files where they will be once committed.
+    let final_dir = out.join("figures");
+    for (_, files) in &mut figures {
+        for f in files.iter_mut() {
+            *f = final_dir.join(f.file_name().unwrap_or_default());
+        }
+    }
     let report = Report { claims, figures, cases: (computed, skipped, failed), seconds: t0.elapsed().as_secs_f64() };
-    report::write(out, options, &studies, &data, &report)?;
+    report::write(&mut set, options, &studies, &data, &report)?;
+    set.commit().map_err(io)?;
     Ok(report)
 }
 

@@ -6,7 +6,6 @@ use super::claims::{NOT_MEASURED, Verdict};
 use super::data::Data;
 use super::{Options, Report, Study};
 use std::fmt::Write as _;
-use std::path::Path;
 
 fn cell(s: &str) -> String {
     s.replace('|', "\\|").replace('\n', " ")
@@ -107,26 +106,34 @@ pub fn markdown(options: &Options, studies: &[Study], data: &Data, report: &Repo
         );
     }
     let _ = writeln!(md, "## The studies\n");
-    let _ = writeln!(md, "| study | what | cases | results | plan |");
-    let _ = writeln!(md, "| --- | --- | --- | --- | --- |");
+    let _ = writeln!(md, "| study | what | λ | resolution | cases | results | plan |");
+    let _ = writeln!(md, "| --- | --- | --- | --- | --- | --- | --- |");
     for s in studies {
-        let cases = s.plan.cases().map_or(0, |c| c.len());
+        let cases = s.plan.cases().unwrap_or_default();
         let incomplete = data.incomplete.get(s.name).copied().unwrap_or(0);
+        let mut lambdas: Vec<f64> = cases.iter().map(|c| c.config.ridge.lambda).collect();
+        lambdas.dedup();
+        let mut resolutions: Vec<u32> = cases.iter().map(|c| c.config.ridge.resolution).collect();
+        resolutions.sort_unstable();
+        resolutions.dedup();
         let _ = writeln!(
             md,
-            "| {} | {} | {cases} | {} | `studies/{}/plan.toml` |",
+            "| {} | {} | {} | {} | {} | {} | `studies/{}/plan.toml` |",
             s.name,
             cell(s.plan.description.as_deref().unwrap_or("")),
-            cases - incomplete.min(cases),
+            lambdas.iter().map(|l| format!("{l:e}")).collect::<Vec<_>>().join(", "),
+            resolutions.iter().map(|r| r.to_string()).collect::<Vec<_>>().join(", "),
+            cases.len(),
+            cases.len() - incomplete.min(cases.len()),
             s.name
         );
     }
     let c = &data.collapse.summary;
     let _ = writeln!(
         md,
-        "| collapse | C_⊥ profiles at Δλ^(−2/3) = {:?}, λ = {} (resolution {}) | {} | {} | `studies/collapse/summary.json` |",
+        "| collapse | C_⊥ profiles across the ridge at Δλ^(−2/3) = {:?} | {} | {} | {} | {} | `studies/collapse/summary.json` |",
         c.scaled,
-        c.lambdas.iter().map(|l| format!("{l:.2e}")).collect::<Vec<_>>().join(", "),
+        c.lambdas.iter().map(|l| format!("{l:e}")).collect::<Vec<_>>().join(", "),
         c.config.resolution,
         c.lambdas.len(),
         c.states.len() / c.scaled.len().max(1)
@@ -140,16 +147,19 @@ pub fn markdown(options: &Options, studies: &[Study], data: &Data, report: &Repo
     md
 }
 
-/// Write `REPORT.md`, `claims.csv`, `claims.json` and `run.json` into `out` (atomically).
-pub fn write(out: &Path, options: &Options, studies: &[Study], data: &Data, report: &Report) -> Result<(), crate::Error> {
+/// Write `REPORT.md`, `claims.csv`, `claims.json` and `run.json` into the result set (its
+/// commit puts them in place together with `figures/`).
+pub fn write(
+    set: &mut crate::io::ResultSet,
+    options: &Options,
+    studies: &[Study],
+    data: &Data,
+    report: &Report,
+) -> Result<(), crate::Error> {
     let md = markdown(options, studies, data, report);
-    let put = |name: &str, text: &str| {
-        let p = out.join(name);
-        crate::io::write_atomic(&p, text.as_bytes()).map_err(|e| crate::Error::io(&p, e))
-    };
-    put("REPORT.md", &md)?;
-    put("claims.csv", &claims_csv(report))?;
-    crate::io::write_json(&out.join("claims.json"), &report.claims)?;
+    set.write("REPORT.md", md.as_bytes())?;
+    set.write("claims.csv", claims_csv(report).as_bytes())?;
+    set.write_json("claims.json", &report.claims)?;
     let run = serde_json::json!({
         "ridgesim_version": crate::VERSION,
         "scale": options.scale,
@@ -159,5 +169,5 @@ pub fn write(out: &Path, options: &Options, studies: &[Study], data: &Data, repo
         "cases_failed": report.cases.2,
         "seconds": report.seconds,
     });
-    crate::io::write_json(&out.join("run.json"), &run)
+    set.write_json("run.json", &run)
 }
