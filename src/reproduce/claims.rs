@@ -230,11 +230,39 @@ fn lambdas(cases: &[&BuckleCase]) -> String {
     }
 }
 
+/// The λ the paper's angle study used.
+pub const ANGLES_LAMBDA: f64 = 5.6e-4;
+
+/// The angle cases at the λ nearest the paper's 5.6e-4 (the angle study may span several λ).
+pub fn angles_at_paper_lambda<'a>(cases: &[&'a BuckleCase]) -> Vec<&'a BuckleCase> {
+    let nearest = cases.iter().map(|c| c.lambda()).min_by(|a, b| (a / ANGLES_LAMBDA).ln().abs().total_cmp(&(b / ANGLES_LAMBDA).ln().abs()));
+    cases.iter().copied().filter(|c| Some(c.lambda()) == nearest).collect()
+}
+
+/// The cases grouped by λ (ascending), each group in the plan's order.
+pub fn by_lambda<'a>(cases: &[&'a BuckleCase]) -> Vec<(f64, Vec<&'a BuckleCase>)> {
+    let mut groups: Vec<(f64, Vec<&BuckleCase>)> = Vec::new();
+    for c in cases {
+        match groups.iter_mut().find(|g| g.0 == c.lambda()) {
+            Some(g) => g.1.push(c),
+            None => groups.push((c.lambda(), vec![c])),
+        }
+    }
+    groups.sort_by(|a, b| a.0.total_cmp(&b.0));
+    groups
+}
+
+/// The largest over groups of (max − min)/mean of `f`, with the group's λ.
+fn worst_spread(groups: &[(f64, Vec<f64>)]) -> Option<(f64, f64)> {
+    groups.iter().filter_map(|(l, v)| Some((*l, spread(v)?))).max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
 /// Every claim the studies measure, in the order of docs/model.md §9.
 pub fn claims(data: &Data) -> Vec<Claim> {
     let outward = branch(data, Start::Outward);
     let sharp = branch(data, Start::Sharp);
-    let angles = data.cases("angles", |_| true);
+    let all_angles = data.cases("angles", |_| true);
+    let angles = angles_at_paper_lambda(&all_angles);
     let long = data.cases("long_flanks", |c| c.config.ridge.flanks == crate::geometry::Flanks::Long);
     let short = data.cases("long_flanks", |c| c.config.ridge.flanks == crate::geometry::Flanks::Short);
     let shells = data.cases("shells", |c| c.config.shell);
@@ -336,7 +364,7 @@ pub fn claims(data: &Data) -> Vec<Claim> {
         Claim::new("alpha_threshold_exponent", &format!("threshold energy ∝ α^b, 90°…126°{}", at(&angles)), "b = 2.29", "±0.10", "angles")
             .exponent(fit(&a_th), 2.29, 0.10),
     );
-    let ratios: Vec<f64> = angles.iter().chain(&long).map(|c| c.summary.energy_ratio.unwrap_or(f64::NAN)).collect();
+    let ratios: Vec<f64> = all_angles.iter().chain(&long).map(|c| c.summary.energy_ratio.unwrap_or(f64::NAN)).collect();
     out.push(
         Claim::new(
             "ratio_all_geometries",
@@ -365,11 +393,47 @@ pub fn claims(data: &Data) -> Vec<Claim> {
     ));
     let gl: Vec<(f64, f64)> = outward.iter().map(|c| (c.lambda(), gamma(c))).collect();
     out.push(Claim::new("gamma_exponent", "Γ ∝ λ^b", "b = −1.65", "±0.10", "thickness").exponent(fit(&gl), -1.65, 0.10));
-    let ga: Vec<f64> = angles.iter().map(|c| gamma(c)).collect();
+    let groups = by_lambda(&all_angles);
+    let ga: Vec<(f64, Vec<f64>)> = groups.iter().map(|(l, g)| (*l, g.iter().map(|c| gamma(c)).collect())).collect();
     out.push(
-        Claim::new("gamma_angles", "Γ against the angle: (max − min)/mean over 90°…126°", "nearly angle independent", "≤ 0.20", "angles")
-            .within(spread(&ga), None, 0.0, 0.20, |v| format!("{:.1}%", 100.0 * v)),
+        Claim::new(
+            "gamma_angles",
+            "Γ against the angle: (max − min)/mean over 90°…126°, worst λ",
+            "nearly angle independent",
+            "≤ 0.20",
+            "angles",
+        )
+        .within(worst_spread(&ga).map(|w| w.1), None, 0.0, 0.20, |v| {
+            let l = worst_spread(&ga).map_or(f64::NAN, |w| w.0);
+            format!("{:.1}% (at λ = {l:.2e}; {} λ)", 100.0 * v, ga.len())
+        }),
     );
+    // Energies rescaled by λ^{1/3} fall on one curve of α per state (issue 12): the spread
+    // over λ of Eλ^{1/3} at each angle, the worst angle.
+    for (id, name, energy) in [("alpha_rescaled_rest", "E₀", 0usize), ("alpha_rescaled_threshold", "E_c", 1)] {
+        let mut per_angle: Vec<(f64, Vec<f64>)> = Vec::new();
+        for c in &all_angles {
+            let e = if energy == 0 { c.summary.rest.energy } else { e_c(c) } * c.lambda().powf(1.0 / 3.0);
+            let d = c.config.ridge.dihedral_deg;
+            match per_angle.iter_mut().find(|g| g.0 == d) {
+                Some(g) => g.1.push(e),
+                None => per_angle.push((d, vec![e])),
+            }
+        }
+        let worst = worst_spread(&per_angle);
+        out.push(
+            Claim::new(
+                id,
+                &format!("{name}λ^(1/3) against α: one curve for all λ (spread over λ, worst angle)"),
+                "one line per state",
+                "≤ 0.05",
+                "angles",
+            )
+            .within(worst.map(|w| w.1), None, 0.0, 0.05, |v| {
+                format!("{:.1}% (at {:.0}°; {} λ)", 100.0 * v, worst.map_or(f64::NAN, |w| w.0), groups.len())
+            }),
+        );
+    }
 
     // ε/(hC) at threshold.
     let mr: Vec<f64> = outward.iter().map(|c| max_ratio(c)).collect();
@@ -386,18 +450,20 @@ pub fn claims(data: &Data) -> Vec<Claim> {
             format!("{mr_lo:.3} … {mr_hi:.3} ({})", lambdas(&outward))
         }),
     );
-    let ma: Vec<f64> = angles.iter().map(|c| max_ratio(c)).collect();
+    let ma: Vec<(f64, Vec<f64>)> = groups.iter().map(|(l, g)| (*l, g.iter().map(|c| max_ratio(c)).collect())).collect();
     out.push(
         Claim::new(
             "ratio_angles",
-            &format!("peak |ε|/(hC) at threshold across angles{}: (max − min)/mean", at(&angles)),
-            "the same for all angles",
+            "peak |ε|/(hC) at threshold across angles: (max − min)/mean, worst λ",
+            "the same for all angles at a given λ",
             "≤ 0.15",
             "angles",
         )
-        .within(spread(&ma), None, 0.0, 0.15, |v| {
-            let (lo, hi) = min_max(&ma).unwrap_or((f64::NAN, f64::NAN));
-            format!("{:.1}% ({lo:.3} … {hi:.3})", 100.0 * v)
+        .within(worst_spread(&ma).map(|w| w.1), None, 0.0, 0.15, |v| {
+            let l = worst_spread(&ma).map_or(f64::NAN, |w| w.0);
+            let all: Vec<f64> = ma.iter().flat_map(|g| g.1.iter().copied()).collect();
+            let (lo, hi) = min_max(&all).unwrap_or((f64::NAN, f64::NAN));
+            format!("{:.1}% at λ = {l:.2e} (all: {lo:.3} … {hi:.3})", 100.0 * v)
         }),
     );
 

@@ -81,6 +81,7 @@ struct Axes {
     angles_lambda: &'static str,
     angles: &'static str,
     long: &'static str,
+    long_resolution: &'static str,
     shells: &'static str,
     modes_lambda: &'static str,
     nu_b_lambda: &'static str,
@@ -99,6 +100,7 @@ fn axes(scale: Scale) -> Axes {
             angles_lambda: "1.25e-3",
             angles: "[90, 126]",
             long: "[1.25e-3]",
+            long_resolution: "resolution = [1]\n",
             shells: "[1.25e-3]",
             modes_lambda: "2e-3",
             nu_b_lambda: "1.25e-3",
@@ -116,9 +118,11 @@ fn axes(scale: Scale) -> Axes {
             // resolution 2: resolution 1 (see `sharp_resolution`).
             sharp: "[1.25e-3, 7.1e-4, 4e-4, 2.2e-4, 1.25e-4]",
             sharp_resolution: "resolution = [1]\n",
-            angles_lambda: "5.6e-4",
+            angles_lambda: "[1.25e-3, 5.6e-4, 2.5e-4]",
             angles: "{ from = 90, to = 126, count = 5 }",
             long: "[1.25e-3, 5e-4, 2.5e-4]",
+            // Resolution 1 puts the new ridge on the same segment for both flank lengths.
+            long_resolution: "resolution = [2]\n",
             shells: "[1.25e-3, 5e-4, 2.5e-4]",
             modes_lambda: "2e-3",
             nu_b_lambda: "1.25e-3",
@@ -132,9 +136,10 @@ fn axes(scale: Scale) -> Axes {
             sharp: "[1.25e-3, 8.8e-4, 5e-4, 2.5e-4, 1.25e-4, 7e-5]",
             sharp_resolution: "",
             thickness_resolution: "",
-            angles_lambda: "5.6e-4",
+            angles_lambda: "[1.25e-3, 5.6e-4, 2.5e-4, 1.25e-4]",
             angles: "{ from = 90, to = 126, count = 5 }",
             long: "[1.25e-3, 5e-4, 2.5e-4, 1.25e-4]",
+            long_resolution: "",
             shells: "[1.25e-3, 5e-4, 2.5e-4, 1.25e-4]",
             modes_lambda: "2e-3",
             nu_b_lambda: "1.25e-3",
@@ -191,7 +196,7 @@ pub fn studies(scale: Scale) -> Result<Vec<Study>, crate::Error> {
         (
             "angles",
             format!(
-                "description = \"Dihedral angles 90°…126° at one λ: α scaling, E_c/E₀, Γ, ε/(hC) at threshold\"\n\
+                "description = \"Dihedral angles 90°…126° (the paper's λ = 5.6e-4 and others): α scaling, Eλ^(1/3), E_c/E₀, Γ, ε/(hC) at threshold\"\n\
                  [axes]\nlambda = {}\ndihedral_deg = {}\n{res}[protocol]\nkind = \"buckle\"\n",
                 a.angles_lambda, a.angles
             ),
@@ -200,8 +205,8 @@ pub fn studies(scale: Scale) -> Result<Vec<Study>, crate::Error> {
             "long_flanks",
             format!(
                 "description = \"Long flanks against short: E_c/E₀, where the new ridge forms, ε/(hC) at threshold\"\n\
-                 [axes]\nlambda = {}\nflanks = [\"short\", \"long\"]\n{res}[protocol]\nkind = \"buckle\"\n",
-                a.long
+                 [axes]\nlambda = {}\nflanks = [\"short\", \"long\"]\n{}[protocol]\nkind = \"buckle\"\n",
+                a.long, a.long_resolution
             ),
         ),
         (

@@ -165,7 +165,8 @@ pub fn figures(data: &Data) -> Vec<Figure> {
     }
 
     // 4. α scaling.
-    let angles = data.cases("angles", |_| true);
+    let all_angles = data.cases("angles", |_| true);
+    let angles = super::claims::angles_at_paper_lambda(&all_angles);
     if !angles.is_empty() {
         let e0 = points(&angles, |c| (alpha(c), c.summary.rest.energy));
         let ec = points(&angles, |c| (alpha(c), e_c(c)));
@@ -175,18 +176,39 @@ pub fn figures(data: &Data) -> Vec<Figure> {
         figs.push(Figure {
             name: "fig_alpha".into(),
             caption: format!(
-                "Resting and threshold energy against the half-angle α (dihedral π − 2α, 90°…126°) at λ = {:.2e} (paper: α^{{2.31}} and α^{{2.29}}; theory 7/3).",
+                "Resting and threshold energy against the half-angle α (dihedral π − 2α, 90°…126°) at λ = {:.2e} (paper: α^{{2.31}} and α^{{2.29}}; theory 7/3); right: Eλ^{{1/3}} for every λ of the angle study (one curve per state if E ∝ λ^{{−1/3}}).",
                 angles[0].lambda()
             ),
-            panels: vec![Panel {
-                title: "Energy against the ridge angle".into(),
-                x_label: "α (rad)".into(),
-                y_label: "energy (κ)".into(),
-                log_x: true,
-                log_y: true,
-                series,
-                ..Default::default()
-            }],
+            panels: vec![
+                Panel {
+                    title: "Energy against the ridge angle".into(),
+                    x_label: "α (rad)".into(),
+                    y_label: "energy (κ)".into(),
+                    log_x: true,
+                    log_y: true,
+                    series,
+                    ..Default::default()
+                },
+                Panel {
+                    title: "Rescaled by λ^(1/3): every λ".into(),
+                    x_label: "α (rad)".into(),
+                    y_label: "E λ^(1/3) (κ)".into(),
+                    log_x: true,
+                    log_y: true,
+                    series: super::claims::by_lambda(&all_angles)
+                        .iter()
+                        .enumerate()
+                        .flat_map(|(j, (l, g))| {
+                            let l3 = l.powf(1.0 / 3.0);
+                            [
+                                Series::new(format!("E₀, λ = {l:.2e}"), g.iter().map(|c| (alpha(c), c.summary.rest.energy * l3)).collect(), Style::LineMarkers, 2 * j),
+                                Series::new(format!("E_c, λ = {l:.2e}"), g.iter().map(|c| (alpha(c), e_c(c) * l3)).collect(), Style::LineMarkers, 2 * j + 1),
+                            ]
+                        })
+                        .collect(),
+                    ..Default::default()
+                },
+            ],
             inset: None,
         });
     }
@@ -205,17 +227,24 @@ pub fn figures(data: &Data) -> Vec<Figure> {
             vec![Series::new("outward branch", go.clone(), Style::Markers, 0), Series::new("sharp-fold branch", gs, Style::Markers, 2)];
         s1.extend(fit_line(&go, "fit", 0));
         s1.push(Series::new("paper: 3.2 λ^(−1.65)", law, Style::Dashed, 7));
-        let ga = points(&angles, |c| (c.config.ridge.dihedral_deg, gamma(c)));
+        let ga: Vec<Series> = super::claims::by_lambda(&all_angles)
+            .iter()
+            .enumerate()
+            .map(|(j, (l, g))| {
+                Series::new(format!("λ = {l:.2e}"), points(g, |c| (c.config.ridge.dihedral_deg, gamma(c))), Style::LineMarkers, j)
+            })
+            .collect();
         figs.push(Figure {
             name: "fig_gamma".into(),
             caption: "Γ of E = E₀ + ½Γ(Δ − Δ₀)² (E₀ fixed to the resting energy, Δ per vertex) against λ with the paper's law 3.2λ^{−1.65}, and against the dihedral angle (paper: nearly angle independent).".into(),
             panels: vec![
                 Panel { title: "Γ against λ".into(), x_label: "λ".into(), y_label: "Γ (κ/X²)".into(), log_x: true, log_y: true, series: s1, ..Default::default() },
                 Panel {
-                    title: format!("Γ against the angle, λ = {:.2e}", angles.first().map_or(f64::NAN, |c| c.lambda())),
+                    title: "Γ against the angle".into(),
                     x_label: "dihedral angle (degrees)".into(),
                     y_label: "Γ (κ/X²)".into(),
-                    series: vec![Series::new("Γ", ga, Style::LineMarkers, 0)],
+                    log_y: true,
+                    series: ga,
                     ..Default::default()
                 },
             ],
