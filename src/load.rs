@@ -231,10 +231,21 @@ fn mid_ridge_strain(profile: &RidgeProfile) -> f64 {
     s / n.max(1) as f64
 }
 
-/// Has the state at this step buckled relative to the pre-buckled branch? The ridge-line
-/// strain collapses (docs/model.md §6): its mid-ridge magnitude falls below half the previous step's.
-fn collapsed(previous: &LoadStep, strain: f64) -> bool {
-    strain.abs() < 0.5 * previous.ridge_strain.abs()
+/// Relative fall of the elastic energy under a rising load that counts as a snap. Along a
+/// stable branch E_B + E_S rises with C_P (dE_el/dC_P = −C_P dU/dC_P > 0: the potential U
+/// falls as the vertices give way), by ≳ 1e-4 relative even between the bisection's closest
+/// loads (threshold tolerance 1e-3); converged energies are good to ~1e-10 relative.
+const SNAP_ENERGY_FALL: f64 = 1e-6;
+
+/// Has the state at this step buckled relative to the pre-buckled branch `previous` (at a
+/// lower load)? Either the ridge-line strain collapses (docs/model.md §6: its mid-ridge
+/// magnitude falls below half the previous step's), or the elastic energy fell although the
+/// load rose: the step snapped to another stable state across a fold that the inertia of the
+/// two end states cannot see (seen at λ = 4e-5 on resolution 1, where the strain fell by 30%
+/// and E by 2%).
+fn collapsed(previous: &LoadStep, step: &LoadStep) -> bool {
+    let (e0, e1) = (previous.energies.elastic(), step.energies.elastic());
+    step.ridge_strain.abs() < 0.5 * previous.ridge_strain.abs() || (step.load > previous.load && e1 < e0 - SNAP_ENERGY_FALL * e0.abs())
 }
 
 /// Seeded small random normal displacement (so symmetric states cannot hide on a saddle):
@@ -464,7 +475,7 @@ impl LoadRun<'_> {
         for _ in 0..self.load.max_steps.max(1) {
             let mut step = self.equilibrium(load, &last.q)?;
             step.delta = approach(d0, vertex_distance(self.ridge, &step.q));
-            buckled |= last.load > 0.0 && collapsed(&last, step.ridge_strain);
+            buckled |= last.load > 0.0 && collapsed(&last, &step);
             step.buckled = buckled;
             (self.on_step)(&step);
             if load >= c_p {
@@ -546,7 +557,7 @@ impl LoadRun<'_> {
                         Continued::Departed(q) => cp.phase = Phase::Bisecting { growth, hi_load: load, hi: Beyond::Departed(q) },
                         Continued::Equilibrium(mut step) => {
                             step.delta = approach(cp.d0, vertex_distance(self.ridge, &step.q));
-                            step.buckled = collapsed(&last, step.ridge_strain) && !cp.steps.is_empty();
+                            step.buckled = collapsed(&last, &step) && !cp.steps.is_empty();
                             // A big jump in Δ on a pre-buckled step: take a smaller step instead.
                             let n = cp.steps.len();
                             let jump = n >= 2 && !step.buckled && {
@@ -583,7 +594,7 @@ impl LoadRun<'_> {
                             Continued::Departed(q) => Phase::Bisecting { growth, hi_load: mid_load, hi: Beyond::Departed(q) },
                             Continued::Equilibrium(mut mid) => {
                                 mid.delta = approach(cp.d0, vertex_distance(self.ridge, &mid.q));
-                                mid.buckled = collapsed(&lo, mid.ridge_strain);
+                                mid.buckled = collapsed(&lo, &mid);
                                 if mid.buckled {
                                     Phase::Bisecting { growth, hi_load: mid_load, hi: Beyond::Step(mid) }
                                 } else {
@@ -602,7 +613,7 @@ impl LoadRun<'_> {
                         Beyond::Departed(q) => self.equilibrium(hi_load, &q)?,
                     };
                     hi.delta = approach(cp.d0, vertex_distance(self.ridge, &hi.q));
-                    hi.buckled = collapsed(&lo, hi.ridge_strain);
+                    hi.buckled = collapsed(&lo, &hi);
                     cp.steps.sort_by(|a, b| a.load.total_cmp(&b.load));
                     if !hi.buckled {
                         // A slow solve, not buckling: the branch goes on from here.
@@ -718,5 +729,42 @@ mod stored_vec {
                 step
             })
             .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn step(load: f64, elastic: f64, strain: f64) -> LoadStep {
+        LoadStep {
+            load,
+            delta: 0.0,
+            energies: Energies { bending: elastic, stretching: 0.0, potential: 0.0, total: elastic },
+            lowest_eigenvalue: None,
+            stable: true,
+            ridge_strain: strain,
+            buckled: false,
+            iterations: 0,
+            eigenvalues: Vec::new(),
+            solve_seconds: 0.0,
+            eigen_seconds: 0.0,
+            q: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_collapse_of_the_ridge_strain_is_buckling() {
+        assert!(collapsed(&step(1.0, 10.0, -1e-3), &step(1.1, 10.1, -0.4e-3)));
+        assert!(!collapsed(&step(1.0, 10.0, -1e-3), &step(1.1, 10.1, -0.9e-3)));
+    }
+
+    #[test]
+    fn an_energy_fall_under_a_rising_load_is_a_snap() {
+        // The λ = 4e-5 (resolution 1) case: strain −5.77e-4 → −4.01e-4, E 29.074 → 28.466.
+        assert!(collapsed(&step(3.8674e-17, 29.07415, -5.77e-4), &step(3.8705e-17, 28.46613, -4.01e-4)));
+        // Round-off is not a snap, and neither is a lower energy at a lower load (bisection).
+        assert!(!collapsed(&step(1.0, 10.0, -1e-3), &step(1.0001, 10.0 * (1.0 - 1e-9), -1e-3)));
+        assert!(!collapsed(&step(1.0, 10.0, -1e-3), &step(0.9, 9.9, -1e-3)));
     }
 }
