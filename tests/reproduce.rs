@@ -78,3 +78,15 @@ fn conflicting_scales_are_bad_input_and_write_nothing() {
     assert_eq!(o.status.code(), Some(2));
     assert!(!out.exists(), "nothing written");
 }
+
+#[test]
+fn a_second_reproduce_into_the_same_directory_is_refused() {
+    let out = tmp("locked");
+    let lock = ridgesim::io::lock_dir(&out, ".reproduce.lock").unwrap().expect("free");
+    let o = Command::new(BIN).args(["reproduce", "--smoke", "--quiet", "--out"]).arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("another ridgesim reproduce"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!out.join("studies").exists(), "nothing computed");
+    drop(lock);
+    std::fs::remove_dir_all(&out).unwrap();
+}

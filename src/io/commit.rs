@@ -560,6 +560,24 @@ fn claim(staging: &Path, pid: Option<u32>) -> Option<Option<File>> {
     }
 }
 
+/// An exclusive lock held by one writer of a directory (`DIR/NAME`, flock), released when
+/// dropped or when the process dies. See [`lock_dir`].
+#[derive(Debug)]
+pub struct DirLock {
+    _file: File,
+}
+
+/// Take the lock `DIR/NAME` for one writer at a time: `Ok(None)` when another process holds it.
+/// Where flock is unsupported the lock is granted (best effort, as for staging directories).
+pub fn lock_dir(dir: &Path, name: &str) -> io::Result<Option<DirLock>> {
+    fs::create_dir_all(dir)?;
+    let file = fs::OpenOptions::new().create(true).truncate(false).write(true).open(dir.join(name))?;
+    Ok(match try_lock(&file) {
+        Lock::Busy => None,
+        Lock::Acquired | Lock::Unsupported => Some(DirLock { _file: file }),
+    })
+}
+
 enum Lock {
     Acquired,
     Busy,

@@ -275,6 +275,13 @@ impl Report {
 pub fn reproduce(out: &Path, options: &Options, log: &mut dyn FnMut(usize, usize, &str)) -> Result<Report, crate::Error> {
     let t0 = std::time::Instant::now();
     let studies = studies(options.scale)?;
+    // One reproduce per directory at a time: two would race on the same stores.
+    let _lock = crate::io::lock_dir(out, ".reproduce.lock").map_err(|e| crate::Error::io(out, e))?.ok_or_else(|| {
+        crate::error::InputError::new(
+            "out",
+            format!("another ridgesim reproduce is writing into {}; wait for it or choose another --out", out.display()),
+        )
+    })?;
     crate::io::recover(out).map_err(|e| crate::Error::io(out, e))?;
     let total: usize = studies.iter().map(|s| s.plan.cases().map_or(0, |c| c.len())).sum();
     let mut done = 0;
