@@ -62,6 +62,19 @@ pub fn second_curvature_factor(r: f64, n: f64, r1_over_r2: f64) -> f64 {
     (r * r - r1_over_r2 * n * n) / (r * r)
 }
 
+/// The paper's estimate of a buckling mode's stiffness slope from its wavelength ζ along the
+/// ridge (paper §4.3.1, before the scaling forms are substituted):
+/// K_δ ≈ (κ/R²)(X/h) σ̃_δ r² with r = kR the axial wavenumber in units of 1/R and k = 2π/ζ, so
+/// R cancels and dK_δ/dσ̃_δ ≈ κ X k²/h (κ = X = 1; h = √(12(1−ν²)) λ). The prefactor is of
+/// order one (the paper drops σ_cl's 4√(3(1−ν²)) and the mode's averaging factors). With the
+/// shortest wavelength 2πλ^{2/3} it is λ^{−7/3}/√(12(1−ν²)), with ζ = 2πX/N² it is
+/// N⁴λ^{−1}/√(12(1−ν²)): the paper's two limits, [`RidgeTheory::short_mode_stiffness`] and
+/// [`RidgeTheory::long_mode_stiffness`], divided by √(12(1−ν²)) ≈ 3.27.
+pub fn mode_stiffness_slope(lambda: f64, nu: f64, wavelength: f64) -> f64 {
+    let k = 2.0 * std::f64::consts::PI / wavelength;
+    k * k / crate::mesh::thickness(lambda, nu)
+}
+
 /// The cylinder theory applied to a ridge of thickness λ (X = 1, κ = 1).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RidgeTheory {
@@ -132,5 +145,18 @@ mod tests {
         assert!((a.cylinder.radius - 2.0 * 0.1).abs() < 1e-12);
         let b = RidgeTheory::new(8e-3, 1.0 / 3.0, 0.5);
         assert!((a.short_mode_stiffness / b.short_mode_stiffness - 8f64.powf(7.0 / 3.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn mode_stiffness_slope_has_the_paper_limits() {
+        let (l, nu) = (2e-3, 1.0 / 3.0);
+        let s12 = (12.0f64 * (1.0 - nu * nu)).sqrt();
+        // Shortest wavelength 2πλ^{2/3}: λ^{−7/3}/√(12(1−ν²)).
+        let short = mode_stiffness_slope(l, nu, 2.0 * std::f64::consts::PI * l.powf(2.0 / 3.0));
+        assert!((short * s12 / l.powf(-7.0 / 3.0) - 1.0).abs() < 1e-12);
+        // ζ = 2π/N²: N⁴ λ^{−1}/√(12(1−ν²)).
+        let n = 2.0f64;
+        let long = mode_stiffness_slope(l, nu, 2.0 * std::f64::consts::PI / (n * n));
+        assert!((long * s12 * l / n.powi(4) - 1.0).abs() < 1e-12);
     }
 }

@@ -30,7 +30,8 @@
 //!
 //! Layout: this module holds the settings, the result, the error and the entry points;
 //! `shift_invert`, `dense` and `lobpcg` the three methods, `linalg` their small dense linear
-//! algebra, `shape` the mode-shape descriptors and `summary` the typed `modes` summary.
+//! algebra, `shape` the mode-shape descriptors, `summary` the typed `modes` summary and
+//! [`track`] the modes followed along the load path by overlap (`modes --track`).
 
 mod dense;
 mod linalg;
@@ -38,6 +39,7 @@ mod lobpcg;
 mod shape;
 mod shift_invert;
 mod summary;
+pub mod track;
 
 pub use shape::{ModeShape, mode_shape, node_normals};
 pub use summary::{Certificate, ModeSolves, ModeSummary, ModeTimings, ModesSummary, mode_rows};
