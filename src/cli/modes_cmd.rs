@@ -1,11 +1,14 @@
 //! `ridgesim modes`: the lowest normal modes of the ridge at an equilibrium under load
 //! (docs/model.md §8–9, paper §4.3.1): eigenvalues, each mode's normal displacement as a .vtu field,
 //! its localisation and its position along the ridge. The equilibrium comes from
-//! [`LoadRun`] (at a load or a Δ), the summary from [`ModesSummary`].
+//! [`LoadRun`] (at a load or a Δ), the summary from [`ModesSummary`]. With `--track`, the modes
+//! at several states along the load path to the threshold, followed by overlap
+//! ([`crate::modes::track`]).
 
 use super::{CliError, RidgeArgs, print_json};
 use crate::error::{InputError, in_range};
 use crate::load::{LoadError, LoadRun, LoadSettings, LoadStep};
+use crate::modes::track::{ModeTrackSummary, TrackSettings, equally_spaced, track_load_path, validate_fractions};
 use crate::modes::{EigenMethod, MAX_DENSE_DOFS, Metric, ModeSettings, ModesSummary, lowest_modes, mode_rows};
 use crate::solve::SolveSettings;
 use std::path::PathBuf;
@@ -21,12 +24,33 @@ pub struct ModesArgs {
     #[command(flatten)]
     pub output: super::OutputArgs,
     /// Tip load C_P ≥ 0 of the equilibrium (default: the resting ridge).
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "delta")]
+    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["delta", "track"])]
     pub load: Option<f64>,
     /// Instead of --load: the inward vertex displacement Δ > 0 (units of X); the load giving it is
     /// solved for along the load path.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "track")]
     pub delta: Option<f64>,
+    /// Track the modes along the load path instead: the path to the buckling threshold Δ_c,
+    /// the states at --states equally spaced Δ/Δ_c (or at --fractions), the --count lowest modes
+    /// at each, followed from state to state by maximum overlap; writes modes_track.csv and
+    /// summary.json (slopes dK/dσ̃, σ̃ = 1 − Δ/Δ_c).
+    #[arg(long)]
+    pub track: bool,
+    /// With --track: states at equally spaced Δ/Δ_c from 0 (rest) to 1 (threshold), 2 ≤ N ≤ 100
+    /// (default 8).
+    #[arg(long, allow_hyphen_values = true, requires = "track", conflicts_with = "fractions")]
+    pub states: Option<i64>,
+    /// With --track: the states' Δ/Δ_c instead, ascending, each in [0, 1] (0 = rest, 1 = the
+    /// threshold).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, requires = "track")]
+    pub fractions: Vec<f64>,
+    /// With --track: the slopes near the threshold use the states with σ̃ ≤ this, 0 < W ≤ 1.
+    #[arg(long, default_value_t = TrackSettings::default().slope_window, allow_hyphen_values = true)]
+    pub slope_window: f64,
+    /// With --track: a mode continues a track when its overlap with the track's last vector is
+    /// at least this, 0 < X ≤ 1.
+    #[arg(long, default_value_t = TrackSettings::default().min_overlap, allow_hyphen_values = true)]
+    pub min_overlap: f64,
     /// How many of the lowest modes, 1 ≤ K ≤ 200.
     #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
     pub count: i64,
@@ -86,22 +110,51 @@ fn settings(a: &ModesArgs) -> Result<(Option<f64>, LoadSettings, ModeSettings), 
     Ok((load, load_settings, settings))
 }
 
+/// The checked --track options: the fractions Δ/Δ_c and the track settings.
+fn track_settings(a: &ModesArgs, modes: ModeSettings) -> Result<(Vec<f64>, TrackSettings), CliError> {
+    let fractions = if a.fractions.is_empty() {
+        let n = a.states.unwrap_or(8);
+        if !(2..=100).contains(&n) {
+            return Err(InputError::new("states", format!("got {n}, allowed 2 ≤ states ≤ 100")).into());
+        }
+        equally_spaced(n as usize)
+    } else {
+        validate_fractions("fractions", &a.fractions)?;
+        a.fractions.clone()
+    };
+    let settings = TrackSettings { modes, min_overlap: a.min_overlap, slope_window: a.slope_window, delta_tolerance: DELTA_TOLERANCE };
+    settings.validate()?;
+    Ok((fractions, settings))
+}
+
+/// The mesh-size checks of the mode settings (after the ridge is built, before computing).
+fn check_mesh(ridge: &crate::config::Ridge, settings: &ModeSettings) -> Result<(), CliError> {
+    let dofs = ridge.model.n_dofs();
+    if settings.count > dofs {
+        return Err(InputError::new("count", format!("got {}, the mesh has {dofs} dofs", settings.count)).into());
+    }
+    if settings.method == EigenMethod::Dense && dofs > MAX_DENSE_DOFS {
+        let message =
+            format!("dense needs at most {MAX_DENSE_DOFS} dofs, this mesh has {dofs}; use --method sparse or a coarser --resolution");
+        return Err(InputError::new("method", message).into());
+    }
+    Ok(())
+}
+
 /// Run `ridgesim modes`.
 pub fn run(a: ModesArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
     let (load, load_settings, settings) = settings(&a)?;
     let settings = ModeSettings { threads: a.threads.count(), ..settings };
+    if a.track {
+        return run_track(a, config, load_settings, settings);
+    }
+    if !a.fractions.is_empty() || a.states.is_some() {
+        return Err(InputError::new("track", "--states and --fractions need --track").into());
+    }
     super::prepare_output_dir(&a.out)?;
     let mut ridge = config.build()?;
-    let dofs = ridge.model.n_dofs();
-    if settings.count > dofs {
-        return Err(InputError::new("count", format!("got {}, the mesh has {dofs} dofs", settings.count)).into());
-    }
-    if a.method == EigenMethod::Dense && dofs > MAX_DENSE_DOFS {
-        let message =
-            format!("dense needs at most {MAX_DENSE_DOFS} dofs, this mesh has {dofs}; use --method sparse or a coarser --resolution");
-        return Err(InputError::new("method", message).into());
-    }
+    check_mesh(&ridge, &settings)?;
     let show = !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let t0 = Instant::now();
     let (state, solves, seconds, modes, rows) = a.threads.run(|| -> Result<_, CliError> {
@@ -126,6 +179,10 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
     a.output.write_vtu(&mut set, "modes.vtu", &vtu)?;
     set.write_csv("modes.csv", &summary.csv(), &serde_json::json!({ "config": config, "metric": settings.metric }))?;
     set.write_json("summary.json", &json)?;
+    // A --track run's table in the same folder described another computation.
+    for stale in [crate::modes::track::TABLE.to_string(), format!("{}.json", crate::modes::track::TABLE)] {
+        set.remove(&stale).map_err(|e| crate::Error::io(set.final_path(&stale), e))?;
+    }
     super::commit(set)?;
     if a.json {
         print_json(&json);
@@ -137,6 +194,70 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
         let (c, k) = (modes.converged, settings.count);
         return Err(CliError::Failed(format!(
             "only {c} of {k} modes converged within the limits; the estimates were written but are not results"
+        )));
+    }
+    Ok(())
+}
+
+/// Run `ridgesim modes --track`: the load path to the threshold, the states at the fractions
+/// of Δ_c, the tracked modes; modes_track.csv and summary.json committed together.
+fn run_track(a: ModesArgs, config: crate::config::RidgeConfig, load_settings: LoadSettings, modes: ModeSettings) -> Result<(), CliError> {
+    let (fractions, settings) = track_settings(&a, modes)?;
+    super::prepare_output_dir(&a.out)?;
+    let mut ridge = config.build()?;
+    check_mesh(&ridge, &settings.modes)?;
+    let show = !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    if show {
+        eprintln!("  load path to the threshold, then {} states and {} modes each …", fractions.len(), settings.modes.count);
+    }
+    let t0 = Instant::now();
+    let start = ridge.rest_guess();
+    let mut on_step = |s: &LoadStep| {
+        if show {
+            eprint!("\r  C_P = {:.4e}  Δ = {:.5e}   ", s.load, s.delta);
+        }
+    };
+    let (path, track) = a
+        .threads
+        .run(|| track_load_path(&mut ridge, &start, SolveSettings::default(), load_settings, &fractions, &settings, &mut on_step))??;
+    if show {
+        eprintln!();
+    }
+    let summary = ModeTrackSummary::new(&ridge, &path, &track, &settings, load_settings, &fractions, t0.elapsed().as_secs_f64());
+    let json = serde_json::to_value(&summary).unwrap_or_default();
+    let table = crate::modes::track::TABLE;
+    let mut set = super::begin(&a.out)?;
+    let context = serde_json::json!({ "config": config, "metric": settings.modes.metric, "units": settings.modes.metric.units(),
+        "definitions": summary.definitions, "threshold": summary.threshold });
+    set.write_csv(table, &track.csv(), &context)?;
+    set.write_json("summary.json", &json)?;
+    // The single-state outputs of a plain `modes` run in the same folder described another state.
+    for stale in ["modes.csv", "modes.csv.json", "modes.vtu", "modes_npy"] {
+        set.remove(stale).map_err(|e| crate::Error::io(set.final_path(stale), e))?;
+    }
+    super::commit(set)?;
+    if a.json {
+        print_json(&json);
+    } else {
+        let c = &config;
+        println!(
+            "ridgesim {} modes --track: λ = {:e}, dihedral {}°, {} flanks, resolution {} ({} nodes, {} dofs), {:.1} s",
+            crate::VERSION,
+            c.lambda,
+            c.dihedral_deg,
+            c.flanks.name(),
+            c.resolution,
+            summary.nodes,
+            summary.dofs,
+            summary.seconds.total
+        );
+        print!("{}", track.report());
+        println!("  wrote {}/summary.json, {table}", a.out.display());
+    }
+    if let Some(s) = track.states.iter().find(|s| !s.stable || s.negative_eigenvalues.is_some_and(|n| n > 0)) {
+        return Err(CliError::Failed(format!(
+            "state {} (Δ = {:.5e}) is not a certified minimum; the table was written but its modes there are not results",
+            s.index, s.delta
         )));
     }
     Ok(())
