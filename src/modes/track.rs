@@ -38,10 +38,11 @@
 //!   ridge-line stress ratio σ/σ_c in linear elasticity, pre-stress included;
 //! * slopes dK/dσ̃: least-squares slope over the states of a track with σ̃ ≤ `slope_window`
 //!   (positive when the mode softens towards the threshold), and the secant between its two
-//!   states nearest the threshold. The softening mode falls faster than linearly in the last few
-//!   per cent before the threshold (measured at λ = 2e-3: d ln K/d ln σ̃ ≈ 0.8 between σ̃ = 0.05
-//!   and 0.01 at resolutions 3–5, ≈ 0.45 at resolution 1), so dK/dσ̃ grows as the window
-//!   shrinks: the local exponent d ln K/d ln σ̃ is reported beside it.
+//!   states nearest the threshold. The softening mode falls faster than linearly towards the
+//!   threshold (measured at λ = 2e-3 over σ̃ = 0.01 … 0.2: its eigenvalue about as σ̃^0.5, its
+//!   K/C² as σ̃^0.8, at resolutions 3–5), so dK/dσ̃ grows as the window shrinks: the exponent
+//!   d ln K/d ln σ̃ is reported beside it. The mid-ridge strain saturates just before Δ_c
+//!   (σ̃_σ turns slightly negative in the last 2–5%), so the σ̃_σ slopes are only indicative.
 
 use super::{Metric, ModeError, ModeSettings, dof_mass, lowest_modes, mode_shape};
 use crate::config::{Ridge, RidgeConfig};
