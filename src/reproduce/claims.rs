@@ -636,7 +636,10 @@ pub const NOT_MEASURED: &[(&str, &str)] = &[
         "shortest buckling wavelength (X/20 at λ = 1e-3, X/10 at 2e-3)",
         "`ridgesim theory` gives the cylinder estimate; no mode-wavelength measurement yet",
     ),
-    ("eight lowest modes in the paper's normalisation (K/C², N_eff)", "plain-metric eigenvalues only (row `mode_slope`)"),
+    (
+        "eight lowest modes in the paper's normalisation (K/C², N_eff)",
+        "not in this report (row `mode_slope` is the plain eigenvalue); `ridgesim modes --track --lambda 2e-3` tracks them by overlap with K/C² and N_eff (docs/fidelity.md row 11)",
+    ),
 ];
 
 #[cfg(test)]
