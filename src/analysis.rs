@@ -1,7 +1,8 @@
 //! Fits of the study's results (docs/model.md §6, §9): the power law E = A λ^b of the resting
 //! and threshold energies, and the quadratic form E = E₀ + ½Γ(Δ − Δ₀)² of the energy along the
 //! pre-buckled load path (the paper's eq. for the ridge's response to load), with E₀ fixed to
-//! the resting energy (the paper's form) or free.
+//! the resting energy (the paper's form) or free; and the straight line of the mode slopes
+//! dK/dσ̃.
 
 use serde::{Deserialize, Serialize};
 
@@ -41,6 +42,30 @@ pub fn power_fit(x: &[f64], y: &[f64]) -> Option<PowerFit> {
     let ss: f64 = lx.iter().zip(&ly).map(|(u, v)| (v - a - b * u).powi(2)).sum();
     let exponent_stderr = if n > 2 { (ss / (nf - 2.0) / sxx).sqrt() } else { f64::NAN };
     Some(PowerFit { prefactor: a.exp(), exponent: b, exponent_stderr, rms_log_residual: (ss / nf).sqrt(), points: n })
+}
+
+/// Least-squares line y = a x + b: (a, b); None with fewer than two distinct x.
+pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
+    let n = x.len() as f64;
+    if x.len() < 2 {
+        return None;
+    }
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let a = sxy / sxx;
+    (sxx > 0.0 && a.is_finite()).then_some((a, my - a * mx))
+}
+
+/// Least-squares slope dy/dx ([`linear_fit`]).
+pub fn slope(x: &[f64], y: &[f64]) -> Option<f64> {
+    linear_fit(x, y).map(|f| f.0)
+}
+
+/// d ln y / d ln x over the pairs with x > 0 and y > 0 ([`slope`] of the logarithms).
+pub fn log_slope(x: &[f64], y: &[f64]) -> Option<f64> {
+    let (lx, ly): (Vec<f64>, Vec<f64>) = x.iter().zip(y).filter(|(a, b)| **a > 0.0 && **b > 0.0).map(|(a, b)| (a.ln(), b.ln())).unzip();
+    slope(&lx, &ly)
 }
 
 /// A least-squares fit of E = E₀ + ½Γ(Δ − Δ₀)².

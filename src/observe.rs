@@ -176,7 +176,12 @@ impl RidgeProfile {
     /// Peak of |ε_ss|/(h C_⊥) over the middle of the ridge (0.1 ≤ s ≤ 0.9, away from the vertex
     /// cores, without the two midpoint segments: indices len/2 − 1 and len/2); 0 if none.
     pub fn max_ratio(&self) -> f64 {
-        (0..self.s.len()).filter(|&i| (self.s[i] - 0.5).abs() <= 0.4 && !self.at_midpoint(i)).map(|i| self.ratio[i]).fold(0.0, f64::max)
+        self.observed_ratio().into_iter().map(|(_, r)| r).fold(0.0, f64::max)
+    }
+
+    /// The (s, |ε_ss|/(h C_⊥)) pairs [`RidgeProfile::max_ratio`] is taken over.
+    pub fn observed_ratio(&self) -> Vec<(f64, f64)> {
+        (0..self.s.len()).filter(|&i| (self.s[i] - 0.5).abs() <= 0.4 && !self.at_midpoint(i)).map(|i| (self.s[i], self.ratio[i])).collect()
     }
 
     /// Position of a new transverse ridge: the peak of |C_ss| away from the vertex cores

@@ -14,7 +14,6 @@ use crate::error::InputError;
 use crate::geometry::{RidgeGeometry, SheetEdge};
 use crate::io::vtu::VtuMesh;
 use crate::vec3::{Vec3, cross, dot, normalize, scale, sub};
-use image::ImageEncoder;
 use std::path::Path;
 
 /// The smallest and largest picture side accepted, in pixels.
@@ -248,11 +247,7 @@ pub fn render(vtu: &VtuMesh, mirrors: Option<&RidgeGeometry>, options: &RenderOp
                 let backend = plotters::prelude::BitMapBackend::with_buffer(&mut buf, (options.width, options.height));
                 paint(backend, &tris).map_err(failed)?;
             }
-            let mut out = Vec::new();
-            image::codecs::png::PngEncoder::new(&mut out)
-                .write_image(&buf, options.width, options.height, image::ColorType::Rgb8)
-                .map_err(|e| failed(e.to_string()))?;
-            out
+            encode_png(&buf, options.width, options.height).map_err(failed)?
         }
         ImageFormat::Svg => {
             let mut text = String::new();
@@ -264,6 +259,15 @@ pub fn render(vtu: &VtuMesh, mirrors: Option<&RidgeGeometry>, options: &RenderOp
         }
     };
     crate::io::write_atomic(path, &bytes).map_err(|e| crate::Error::io(path, e))
+}
+
+/// PNG bytes of an RGB8 buffer of `width` × `height` pixels (what plotters' bitmap backend
+/// paints into): the renderer's and the report figures' one encoder.
+pub(crate) fn encode_png(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, String> {
+    use image::ImageEncoder as _;
+    let mut out = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut out).write_image(rgb, width, height, image::ColorType::Rgb8).map_err(|e| e.to_string())?;
+    Ok(out)
 }
 
 /// Paint the sorted triangles on a white background: each filled, and outlined in its own

@@ -45,6 +45,7 @@
 //!   (σ̃_σ turns slightly negative in the last 2–5%), so the σ̃_σ slopes are only indicative.
 
 use super::{Metric, ModeError, ModeSettings, dof_mass, lowest_modes, mode_shape};
+pub use crate::analysis::{linear_fit, log_slope, slope};
 use crate::config::{Ridge, RidgeConfig};
 use crate::error::InputError;
 use crate::experiment::finite;
@@ -319,30 +320,6 @@ pub fn mirror_parity(w: &[f64], area: &[f64], mirror: &[usize]) -> Option<f64> {
         den += area[i] * w[i] * w[i];
     }
     (den > 0.0).then(|| num / den)
-}
-
-/// Least-squares line y = a x + b: (a, b); None with fewer than two distinct x.
-pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
-    let n = x.len() as f64;
-    if x.len() < 2 {
-        return None;
-    }
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
-    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let a = sxy / sxx;
-    (sxx > 0.0 && a.is_finite()).then_some((a, my - a * mx))
-}
-
-/// Least-squares slope dy/dx ([`linear_fit`]).
-pub fn slope(x: &[f64], y: &[f64]) -> Option<f64> {
-    linear_fit(x, y).map(|f| f.0)
-}
-
-/// d ln y / d ln x over the pairs with x > 0 and y > 0 ([`slope`] of the logarithms).
-pub fn log_slope(x: &[f64], y: &[f64]) -> Option<f64> {
-    let (lx, ly): (Vec<f64>, Vec<f64>) = x.iter().zip(y).filter(|(a, b)| **a > 0.0 && **b > 0.0).map(|(a, b)| (a.ln(), b.ln())).unzip();
-    slope(&lx, &ly)
 }
 
 /// One mode at one state (a row of modes_track.csv; module docs for the definitions).

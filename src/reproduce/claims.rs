@@ -171,18 +171,15 @@ pub fn excess(c: &BuckleCase) -> f64 {
 
 /// The load paths against λ from one resting branch: the `thickness` study (outward) or the
 /// `sharp` study.
-pub fn branch<'a>(data: &'a Data, start: Start) -> Vec<&'a BuckleCase> {
+pub fn branch(data: &Data, start: Start) -> Vec<&BuckleCase> {
     let study = if start == Start::Sharp { "sharp" } else { "thickness" };
     data.cases(study, |c| c.config.start == start)
 }
 
-/// |C_⊥| near the ridge midpoint of a named state: the mean over the two segments either side
-/// of the midpoint pair, which carries the mesh's dimple (as `RidgeProfile::near_midpoint`).
+/// |C_⊥| near the ridge midpoint of a named state ([`crate::observe::RidgeProfile::near_midpoint`]:
+/// the two segments either side of the midpoint pair, which carries the mesh's dimple).
 pub fn midpoint_curvature(c: &BuckleCase, state: &str) -> Option<f64> {
-    let p = c.csv(&format!("profile_{state}")).ok()?;
-    let k = p.column("curvature_perp");
-    let mid = k.len() / 2;
-    (mid >= 2 && mid + 1 < k.len()).then(|| 0.5 * (k[mid - 2].abs() + k[mid + 1].abs()))
+    Some(c.profile(state).ok()?.near_midpoint().1).filter(|k| k.is_finite())
 }
 
 /// Largest |B/B₀ − 1| of the bending energy over the pre-buckled load path.
@@ -210,15 +207,8 @@ pub fn mode_slopes(c: &BuckleCase) -> Vec<f64> {
             .map(|i| (1.0 - delta[i] / dc, eig[i]))
             .filter(|(s, _)| (0.0..=0.5).contains(s))
             .collect();
-        if pts.len() < 3 {
-            slopes.push(f64::NAN);
-            continue;
-        }
-        let n = pts.len() as f64;
-        let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-        let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-        let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-        slopes.push(if sxx > 0.0 { sxy / sxx } else { f64::NAN });
+        let (x, y): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
+        slopes.push(if x.len() < 3 { f64::NAN } else { crate::analysis::slope(&x, &y).unwrap_or(f64::NAN) });
     }
     slopes
 }

@@ -6,6 +6,7 @@ use super::Study;
 use crate::experiment::buckle::BuckleSummary;
 use crate::experiment::collapse::CollapseSummary;
 use crate::experiment::relax::RelaxSummary;
+use crate::observe::RidgeProfile;
 use crate::study::plan::CaseConfig;
 use crate::study::store::{Store, case_hash};
 use std::collections::BTreeMap;
@@ -86,6 +87,23 @@ impl BuckleCase {
     /// A CSV beside the summary (`path`, `profile_threshold`, …).
     pub fn csv(&self, stem: &str) -> Result<Csv, crate::Error> {
         Csv::read(&self.dir.join(format!("{stem}.csv")))
+    }
+
+    /// The ridge-line and bisector profiles of a named state (`rest`, `threshold`, `buckled`)
+    /// read back from `profile_STATE.csv` and `bisector_STATE.csv`, so that the observables
+    /// are the ones `observe` defines.
+    pub fn profile(&self, state: &str) -> Result<RidgeProfile, crate::Error> {
+        let (line, bisector) = (self.csv(&format!("profile_{state}"))?, self.csv(&format!("bisector_{state}"))?);
+        let h = crate::mesh::thickness(self.config.ridge.lambda, self.config.ridge.nu);
+        Ok(RidgeProfile::new(
+            line.column("s"),
+            line.column("strain_ss"),
+            line.column("curvature_perp"),
+            line.column("curvature_ss"),
+            h,
+            bisector.column("v"),
+            bisector.column("curvature_perp"),
+        ))
     }
 }
 

@@ -125,13 +125,7 @@ pub fn write_figure(figure: &Figure, dir: &Path) -> Result<Vec<PathBuf>, crate::
         paint(&root, figure).map_err(failed)?;
         root.present().map_err(|e| failed(e.to_string()))?;
     }
-    let mut bytes = Vec::new();
-    {
-        use image::ImageEncoder;
-        image::codecs::png::PngEncoder::new(&mut bytes)
-            .write_image(&buf, w, h, image::ColorType::Rgb8)
-            .map_err(|e| failed(e.to_string()))?;
-    }
+    let bytes = crate::render::encode_png(&buf, w, h).map_err(failed)?;
     crate::io::write_atomic(&png, &bytes).map_err(|e| crate::Error::io(&png, e))?;
     let mut text = String::new();
     {

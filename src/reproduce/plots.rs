@@ -23,13 +23,10 @@ fn points(cases: &[&BuckleCase], f: impl Fn(&BuckleCase) -> (f64, f64)) -> Vec<(
     cases.iter().map(|c| f(c)).collect()
 }
 
-/// The ridge-line |ε|/(hC) profile of a state, over the middle of the ridge without the two
-/// midpoint segments (where the observable `max_ratio` is taken).
+/// The ridge-line |ε|/(hC) profile of a state where the observable `max_ratio` is taken
+/// ([`crate::observe::RidgeProfile::observed_ratio`]).
 fn ratio_profile(c: &BuckleCase, state: &str) -> Vec<(f64, f64)> {
-    let Ok(p) = c.csv(&format!("profile_{state}")) else { return Vec::new() };
-    let (s, r) = (p.column("s"), p.column("ratio_over_h"));
-    let mid = s.len() / 2;
-    (0..s.len()).filter(|&i| (s[i] - 0.5).abs() <= 0.4 && i + 1 != mid && i != mid).map(|i| (s[i], r[i])).collect()
+    c.profile(state).map(|p| p.observed_ratio()).unwrap_or_default()
 }
 
 /// Every figure of the report that the data allow (one without data is left out).
