@@ -8,7 +8,6 @@ use crate::config::Ridge;
 use crate::energy::{Energies, TipLoad};
 use crate::error::{ErrorClass, InputError};
 use crate::observe::{RidgeProfile, ridge_profile};
-use crate::solve::ldlt::SparseLdlt;
 use crate::solve::{MinimizeError, Minimized, SolveSettings, newton};
 
 /// Load-path settings.
@@ -281,8 +280,9 @@ pub struct LoadRun<'a> {
     /// resting equilibrium, after every later solve that moves the path on, and once at the end
     /// ([`Checkpoint::done`]); None = no checkpoints.
     pub checkpoint: Option<&'a mut dyn FnMut(&Checkpoint)>,
-    /// Symbolic analysis reused by the per-step lowest eigenvalue (None until first needed).
-    eigen_ldlt: Option<SparseLdlt>,
+    /// Newton's symbolic analysis, reused by every solve of the path, and the factorised Hessian
+    /// at the last certified equilibrium, reused by its lowest eigenvalue (None until first needed).
+    workspace: Option<newton::Workspace>,
     /// Newton solves so far.
     solves: usize,
 }
@@ -290,7 +290,7 @@ pub struct LoadRun<'a> {
 impl<'a> LoadRun<'a> {
     /// A load run on `ridge`; `on_step` is called after each accepted equilibrium.
     pub fn new(ridge: &'a mut Ridge, solve: SolveSettings, load: LoadSettings, on_step: &'a mut dyn FnMut(&LoadStep)) -> LoadRun<'a> {
-        LoadRun { ridge, solve, load, on_step, checkpoint: None, eigen_ldlt: None, solves: 0 }
+        LoadRun { ridge, solve, load, on_step, checkpoint: None, workspace: None, solves: 0 }
     }
 
     /// Newton solves this run has made so far (all entries together).
@@ -316,8 +316,7 @@ impl LoadRun<'_> {
     fn equilibrium(&mut self, load: f64, from: &[f64]) -> Result<LoadStep, LoadError> {
         self.set_load(load);
         self.solves += 1;
-        let m = newton::minimize(&self.ridge.model, from, &self.solve, &Default::default())
-            .map_err(|error| LoadError::Minimize { load, error })?;
+        let m = self.minimize(from, &self.solve.clone()).map_err(|error| LoadError::Minimize { load, error })?;
         self.observe(load, m)
     }
 
@@ -327,11 +326,20 @@ impl LoadRun<'_> {
         self.set_load(load);
         let settings = SolveSettings { max_iterations: self.load.branch_iterations, ..self.solve };
         self.solves += 1;
-        match newton::minimize(&self.ridge.model, from, &settings, &Default::default()) {
+        match self.minimize(from, &settings) {
             Ok(m) => Ok(Continued::Equilibrium(self.observe(load, m)?)),
             Err(MinimizeError::MaxIterations { state, .. }) => Ok(Continued::Departed(state.q)),
             Err(error) => Err(LoadError::Minimize { load, error }),
         }
+    }
+
+    /// One Newton solve at the current load, in the path's workspace.
+    fn minimize(&mut self, from: &[f64], settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
+        if self.workspace.is_none() {
+            self.workspace = Some(newton::Workspace::new(&self.ridge.model)?);
+        }
+        let workspace = self.workspace.as_mut().expect("just created");
+        newton::minimize_in(workspace, &self.ridge.model, from, settings, &Default::default())
     }
 
     fn observe(&mut self, load: f64, m: Minimized) -> Result<LoadStep, LoadError> {
@@ -346,11 +354,11 @@ impl LoadRun<'_> {
         let lowest = match eigenvalues.first() {
             Some(&l) => Some(l),
             None => {
-                if self.eigen_ldlt.is_none() {
-                    self.eigen_ldlt = SparseLdlt::analyse(self.ridge.model.pattern().symbolic_ref()).ok();
+                if self.workspace.is_none() {
+                    self.workspace = newton::Workspace::new(&self.ridge.model).ok();
                 }
                 let par = self.solve.par();
-                self.eigen_ldlt.as_mut().and_then(|l| newton::lowest_eigenvalue_with(l, &self.ridge.model, &m.q, par))
+                self.workspace.as_mut().and_then(|w| w.lowest_eigenvalue(&self.ridge.model, &m.q, par))
             }
         };
         Ok(LoadStep {

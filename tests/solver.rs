@@ -157,3 +157,37 @@ fn stage_mesh_resolutions() {
     let old: Continuation = serde_json::from_str(r#"{"mesh_above": 2, "thickness": {"below": 8e-6, "step": 2.2}}"#).unwrap();
     assert_eq!(old, Continuation::STANDARD);
 }
+
+#[test]
+fn a_workspace_reuses_its_analysis_and_the_factorised_minimum_for_the_lowest_eigenvalue() {
+    // Two solves in one workspace give the same minima as fresh solves, and the lowest
+    // eigenvalue from the kept factorisation equals the one assembled and factorised anew —
+    // and the dense spectrum's lowest value.
+    let mut ridge = ridgesim::config::RidgeConfig { lambda: 1e-2, resolution: 1, ..Default::default() }.build().unwrap();
+    let model = &ridge.model;
+    let q0 = vec![0.0; model.n_dofs()];
+    let settings = SolveSettings { tolerance: 1e-8, ..Default::default() };
+    let mut workspace = newton::Workspace::new(model).unwrap();
+    let a = newton::minimize_in(&mut workspace, model, &q0, &settings, &Default::default()).unwrap();
+    let fresh = newton::minimize(model, &q0, &settings, &Default::default()).unwrap();
+    assert_eq!(a.q, fresh.q);
+    let par = faer::Par::Seq;
+    let reused = workspace.lowest_eigenvalue(model, &a.q, par).unwrap();
+    let anew = newton::lowest_eigenvalue(model, &a.q, par).unwrap();
+    assert!((reused - anew).abs() <= 1e-12 * anew.abs(), "{reused} vs {anew}");
+    let h = model.hessian(&a.q, HessianKind::Exact);
+    let dense = h.to_dense().self_adjoint_eigenvalues(faer::Side::Lower).unwrap()[0];
+    assert!((reused - dense).abs() <= 1e-6 * dense.abs(), "{reused} vs dense {dense}");
+    // At another state the workspace does not pretend: it factorises there.
+    let q1: Vec<f64> = a.q.iter().map(|x| 0.999 * x).collect();
+    let other = workspace.lowest_eigenvalue(model, &q1, par).unwrap();
+    assert!((other - newton::lowest_eigenvalue(model, &q1, par).unwrap()).abs() <= 1e-12 * other.abs().max(1.0));
+    // A second solve (another load) in the same workspace.
+    let start = a.q.clone();
+    ridgesim::load::set_load(&mut ridge, 1e-9);
+    let model = &ridge.model;
+    let b = newton::minimize_in(&mut workspace, model, &start, &settings, &Default::default()).unwrap();
+    let b_fresh = newton::minimize(model, &start, &settings, &Default::default()).unwrap();
+    assert!(b.energies.potential > 0.0);
+    assert_eq!(b.q, b_fresh.q);
+}

@@ -148,19 +148,65 @@ pub(crate) fn certify_or_escape(
     Ok(Certificate::Saddle(inertia.negative))
 }
 
+/// What Newton keeps between solves on one model (the equilibria of a load path): the symbolic
+/// analysis of the Hessian's pattern, done once, and — after a certified minimum — the exact
+/// Hessian there with its unshifted LDLᵀ factorisation, which is positive definite, so the
+/// lowest eigenvalue at that minimum costs only solves ([`Workspace::lowest_eigenvalue`]).
+pub struct Workspace {
+    ldlt: SparseLdlt,
+    hessian: Vec<f64>,
+    /// The minimum whose exact Hessian `hessian` and `ldlt` hold (None: they hold anything).
+    factored_at: Option<Vec<f64>>,
+}
+
+impl Workspace {
+    /// The symbolic analysis of `model`'s Hessian pattern.
+    pub fn new(model: &Model) -> Result<Workspace, MinimizeError> {
+        let ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
+        Ok(Workspace { ldlt, hessian: vec![0.0; model.pattern().nnz()], factored_at: None })
+    }
+
+    /// Lowest eigenvalue of the exact Hessian at q, as [`lowest_eigenvalue_with`]; when q is the
+    /// minimum the last solve certified, its factorisation (the same matrix, factorised the same
+    /// way) is reused instead of assembling and factorising again.
+    pub fn lowest_eigenvalue(&mut self, model: &Model, q: &[f64], par: faer::Par) -> Option<f64> {
+        if self.factored_at.as_deref() != Some(q) {
+            self.factored_at = None;
+            return lowest_eigenvalue_with(&mut self.ldlt, model, q, par);
+        }
+        let n = model.n_dofs();
+        let v = lowest_mode(&mut self.ldlt, n, par);
+        let mut hv = vec![0.0; n];
+        model.pattern().mul_vec(&self.hessian, &v, &mut hv);
+        Some(dot(&v, &hv) / dot(&v, &v))
+    }
+}
+
 /// Minimise from q0.
 pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &NewtonSettings) -> Result<Minimized, MinimizeError> {
+    minimize_in(&mut Workspace::new(model)?, model, q0, settings, newton)
+}
+
+/// [`minimize`] reusing `workspace` (its symbolic analysis; it is left holding the factorised
+/// exact Hessian at the minimum when one is certified).
+pub fn minimize_in(
+    workspace: &mut Workspace,
+    model: &Model,
+    q0: &[f64],
+    settings: &SolveSettings,
+    newton: &NewtonSettings,
+) -> Result<Minimized, MinimizeError> {
     let start = Instant::now();
     let n = model.n_dofs();
     let par = settings.par();
     let mut q = q0.to_vec();
     let mut g = vec![0.0; n];
-    let mut h = vec![0.0; model.pattern().nnz()];
+    workspace.factored_at = None;
+    let Workspace { ldlt, hessian: h, factored_at } = workspace;
     let mut e = model.energy_gradient(&q, &mut g);
     if !e.total.is_finite() {
         return Err(MinimizeError::NonFinite { iteration: 0, energies: e });
     }
-    let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
     let mut exact = false;
     let mut shift = 0.0;
     let mut history = Vec::new();
@@ -189,10 +235,12 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
             // At round-off the last factorisation was of the exact Hessian at this very q with
             // no shift and no negative or zero pivot: that is the certificate already (the same
             // matrix, factorised the same way), so it is not factorised a second time.
-            let certificate =
-                if at_roundoff { Certificate::Minimum } else { certify_or_escape(model, &q, e.total, &mut g, &mut h, &mut ldlt, par)? };
+            let certificate = if at_roundoff { Certificate::Minimum } else { certify_or_escape(model, &q, e.total, &mut g, h, ldlt, par)? };
             match certificate {
                 Certificate::Minimum => {
+                    // Both ways here leave h = the exact Hessian at q and ldlt its unshifted,
+                    // positive definite factorisation.
+                    *factored_at = Some(q.clone());
                     return Ok(Minimized {
                         q,
                         energies: e,
@@ -241,10 +289,10 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
         let mut factored = false;
         if exact {
             let t = Instant::now();
-            model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Exact);
-            let scale = diagonal_scale(model, &h);
+            model.energy_gradient_hessian(&q, &mut g, h, HessianKind::Exact);
+            let scale = diagonal_scale(model, h);
             let t1 = Instant::now();
-            if let Some((s, _)) = factorize_positive(&mut ldlt, model, &h, 0.1 * shift, newton.max_exact_shift * scale, scale, par)? {
+            if let Some((s, _)) = factorize_positive(ldlt, model, h, 0.1 * shift, newton.max_exact_shift * scale, scale, par)? {
                 used_shift = s;
                 factored = true;
             }
@@ -253,10 +301,10 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, newton: &Ne
         }
         if !factored {
             let t = Instant::now();
-            model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Projected);
-            let scale = diagonal_scale(model, &h);
+            model.energy_gradient_hessian(&q, &mut g, h, HessianKind::Projected);
+            let scale = diagonal_scale(model, h);
             let t1 = Instant::now();
-            used_shift = factorize_positive(&mut ldlt, model, &h, 0.0, f64::INFINITY, scale, par)?
+            used_shift = factorize_positive(ldlt, model, h, 0.0, f64::INFINITY, scale, par)?
                 .ok_or_else(|| MinimizeError::Linear("no diagonal shift made the projected Hessian positive definite".into()))?
                 .0;
             clock[0] += (t1 - t).as_secs_f64();
