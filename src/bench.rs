@@ -479,6 +479,140 @@ pub fn factor(config: &RidgeConfig, threads: &[usize], repeat: usize) -> Result<
     })
 }
 
+/// Peak resident memory of this process so far (Linux `VmHWM`), in bytes; None elsewhere.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Memory the kernel reports as available for new allocations (Linux `MemAvailable`), in bytes.
+pub fn available_memory_bytes() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// One stage of [`scale`]: its wall time and the process's peak resident memory after it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ScaleStage {
+    /// What was done.
+    pub stage: String,
+    /// Wall time, in seconds (None: skipped).
+    pub seconds: Option<f64>,
+    /// Peak resident memory of the process after the stage, in bytes (None: not on Linux).
+    pub peak_rss_bytes: Option<u64>,
+    /// Why the stage was skipped, if it was.
+    pub skipped: Option<String>,
+}
+
+/// The result of [`scale`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ScaleBench {
+    /// The ridgesim version.
+    pub ridgesim_version: String,
+    /// The ridge.
+    pub config: RidgeConfig,
+    /// Mesh nodes.
+    pub nodes: usize,
+    /// Degrees of freedom.
+    pub dofs: usize,
+    /// Non-zeros of the Hessian pattern.
+    pub hessian_nnz: usize,
+    /// Threads.
+    pub threads: usize,
+    /// Stored entries of Newton's LDLᵀ factor (AMD ordering), from the symbolic analysis.
+    pub factor_nnz: usize,
+    /// Memory the numeric factorisation needs beyond what is held before it: the factor's values
+    /// (8 bytes per entry) and the compact copy of the matrix values, in bytes.
+    pub factor_bytes: u64,
+    /// Peak resident memory the process may reach with the numeric factorisation (bytes), or
+    /// None for no limit.
+    pub memory_budget_bytes: Option<u64>,
+    /// Mesh + model, energy + gradient, + exact Hessian, symbolic analysis, numeric
+    /// factorisation of the projected Hessian at the start guess (as Newton's first step).
+    pub stages: Vec<ScaleStage>,
+}
+
+/// How far one ridge scales on this machine: building the mesh and model, one energy + gradient
+/// and one energy + gradient + exact Hessian assembly, Newton's symbolic analysis (AMD) and one
+/// numeric LDLᵀ of the projected Hessian at the start guess, each with its wall time and the
+/// process's peak resident memory after it. The numeric factorisation is skipped, with the
+/// reason, when the memory held before it plus what it needs (known exactly from the symbolic
+/// analysis) exceeds `memory_budget` bytes (None: no limit).
+///
+/// # Errors
+/// A configuration that cannot be built, a thread count of 0 (bad input), a factorisation failing.
+pub fn scale(config: &RidgeConfig, threads: usize, memory_budget: Option<u64>) -> Result<ScaleBench, Error> {
+    use crate::solve::ldlt::SparseLdlt;
+    pooled(threads, || -> Result<ScaleBench, Error> {
+        let mut stages = Vec::new();
+        let mut done = |stage: &str, t: Instant| {
+            stages.push(ScaleStage {
+                stage: stage.to_string(),
+                seconds: Some(t.elapsed().as_secs_f64()),
+                peak_rss_bytes: peak_rss_bytes(),
+                skipped: None,
+            })
+        };
+        let t = Instant::now();
+        let ridge = config.build()?;
+        done("mesh and model", t);
+        let model = &ridge.model;
+        let n = model.n_dofs();
+        let q = ridge.rest_guess();
+        let mut g = vec![0.0; n];
+        let t = Instant::now();
+        std::hint::black_box(model.energy_gradient(&q, &mut g));
+        done("energy + gradient", t);
+        let t = Instant::now();
+        let mut h = vec![0.0; model.pattern().nnz()];
+        model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Projected);
+        done("energy + gradient + Hessian", t);
+        let t = Instant::now();
+        let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| Error::Failed(e.to_string()))?;
+        done("symbolic analysis (AMD)", t);
+        let factor_nnz = ldlt.factor_nnz();
+        let factor_bytes = 8 * (factor_nnz as u64 + model.pattern().nnz() as u64);
+        let par = if threads > 1 { faer::Par::rayon(threads) } else { faer::Par::Seq };
+        let held = peak_rss_bytes().unwrap_or(0);
+        match memory_budget {
+            Some(budget) if held + factor_bytes > budget => stages.push(ScaleStage {
+                stage: "numeric LDLᵀ".into(),
+                seconds: None,
+                peak_rss_bytes: peak_rss_bytes(),
+                skipped: Some(format!(
+                    "would reach {:.1} GB ({:.1} held + {:.1} for the factor), budget {:.1} GB",
+                    (held + factor_bytes) as f64 / 1e9,
+                    held as f64 / 1e9,
+                    factor_bytes as f64 / 1e9,
+                    budget as f64 / 1e9
+                )),
+            }),
+            _ => {
+                let scale = crate::solve::newton::diagonal_scale(model, &h);
+                let t = Instant::now();
+                ldlt.factorize(model.pattern().matrix_ref(&h), 1e-8 * scale, par).map_err(|e| Error::Failed(e.to_string()))?;
+                done("numeric LDLᵀ", t);
+            }
+        }
+        Ok(ScaleBench {
+            ridgesim_version: crate::VERSION.to_string(),
+            config: *config,
+            nodes: model.sheet().n_nodes(),
+            dofs: n,
+            hessian_nnz: model.pattern().nnz(),
+            threads,
+            factor_nnz,
+            factor_bytes,
+            memory_budget_bytes: memory_budget,
+            stages,
+        })
+    })?
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -508,5 +642,23 @@ mod tests {
         assert!(matches!(assembly(&config, &[0], 1), Err(Error::Input(e)) if e.field == "threads"));
         assert!(matches!(modes(&config, 0, Metric::Plain, 1.0), Err(Error::Input(e)) if e.field == "count"));
         assert!(matches!(solvers(&config, &[], -1.0), Err(Error::Input(e)) if e.field == "time-limit"));
+    }
+
+    #[test]
+    fn scale_reports_every_stage_and_skips_a_factorisation_over_budget() {
+        let config = RidgeConfig { lambda: 1e-2, resolution: 1, ..Default::default() };
+        let r = scale(&config, 1, None).unwrap();
+        assert_eq!(r.stages.len(), 5);
+        assert!(r.stages.iter().all(|s| s.seconds.is_some() && s.skipped.is_none()));
+        assert!(r.factor_nnz > r.dofs && r.factor_bytes >= 8 * r.factor_nnz as u64);
+        if cfg!(target_os = "linux") {
+            // Peak memory never falls.
+            let peaks: Vec<u64> = r.stages.iter().map(|s| s.peak_rss_bytes.unwrap()).collect();
+            assert!(peaks.windows(2).all(|w| w[0] <= w[1]), "{peaks:?}");
+        }
+        let tight = scale(&config, 1, Some(1)).unwrap();
+        let last = tight.stages.last().unwrap();
+        assert!(last.seconds.is_none() && last.skipped.as_deref().is_some_and(|w| w.contains("budget")));
+        assert_eq!(tight.factor_nnz, r.factor_nnz);
     }
 }

@@ -119,7 +119,7 @@ pub struct RidgeMesh {
 }
 
 impl MeshSpec {
-    /// Check the ranges: 1e-8 ≤ λ ≤ 0.1, −0.99 ≤ ν ≤ 0.499, 1 ≤ resolution ≤ 64.
+    /// Check the ranges: 1e-8 ≤ λ ≤ 0.1, −0.99 ≤ ν ≤ 0.499, 1 ≤ resolution ≤ 128 (about 2.3 million nodes).
     pub fn validate(&self) -> Result<(), InputError> {
         crate::error::positive("lambda", self.lambda)?;
         if self.lambda > 0.1 {
@@ -129,8 +129,8 @@ impl MeshSpec {
             return Err(InputError::new("lambda", format!("got {}, allowed lambda ≥ 1e-8", self.lambda)));
         }
         crate::error::in_range("nu", self.nu, -0.99, 0.499)?;
-        if self.resolution < 1 || self.resolution > 64 {
-            return Err(InputError::new("resolution", format!("got {}, allowed 1 ≤ resolution ≤ 64", self.resolution)));
+        if self.resolution < 1 || self.resolution > 128 {
+            return Err(InputError::new("resolution", format!("got {}, allowed 1 ≤ resolution ≤ 128", self.resolution)));
         }
         Ok(())
     }

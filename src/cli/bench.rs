@@ -2,7 +2,7 @@
 //! [`crate::bench`].
 
 use super::{CliError, RidgeArgs, input, print_json};
-use crate::bench::{AssemblyBench, FactorBench, ModesBench, SolverBench};
+use crate::bench::{AssemblyBench, FactorBench, ModesBench, ScaleBench, SolverBench};
 use crate::modes::Metric;
 use crate::solve::Method;
 
@@ -45,6 +45,16 @@ pub struct BenchArgs {
     /// dissection, side by side (alternating, --repeat times each, median).
     #[arg(long, conflicts_with_all = ["solvers", "modes"])]
     pub factor: bool,
+    /// Instead of assembly: how far one mesh scales here — build, one gradient, one Hessian, the
+    /// symbolic analysis and one numeric LDLᵀ (Newton's first step), each with its wall time and
+    /// the peak resident memory after it, on the first --threads count. The factorisation is
+    /// skipped, with the reason, when the memory it needs exceeds --memory-budget.
+    #[arg(long, conflicts_with_all = ["solvers", "modes", "factor"])]
+    pub scale: bool,
+    /// Peak memory the process may reach with the numeric factorisation of --scale, in GB,
+    /// 0.1 ≤ GB ≤ 100000 (default: 80% of the memory available at the start).
+    #[arg(long, requires = "scale")]
+    pub memory_budget: Option<f64>,
 }
 
 /// Check every option before computing: thread counts 1..=256 each, repeat ≥ 1, and the options
@@ -60,6 +70,9 @@ fn check(a: &BenchArgs) -> Result<(), CliError> {
     }
     if a.solvers || a.modes {
         crate::error::positive("time-limit", time_limit(a))?;
+    }
+    if let Some(gb) = a.memory_budget {
+        crate::error::in_range("memory-budget", gb, 0.1, 1e5)?;
     }
     if a.modes && !(1..=200).contains(&a.count) {
         return Err(input("count", format!("got {}, allowed 1 ≤ count ≤ 200", a.count)));
@@ -94,6 +107,13 @@ pub fn run(a: BenchArgs) -> Result<(), CliError> {
     } else if a.factor {
         let r = crate::bench::factor(&config, &a.threads, a.repeat)?;
         if a.json { print_sorted(&r) } else { print_factor(&r) }
+    } else if a.scale {
+        let budget = match a.memory_budget {
+            Some(gb) => Some((gb * 1e9) as u64),
+            None => crate::bench::available_memory_bytes().map(|b| b / 5 * 4),
+        };
+        let r = crate::bench::scale(&config, a.threads[0], budget)?;
+        if a.json { print_sorted(&r) } else { print_scale(&r) }
     } else {
         let r = crate::bench::assembly(&config, &a.threads, a.repeat)?;
         if a.json { print_sorted(&r) } else { print_assembly(&r, a.repeat) }
@@ -191,6 +211,26 @@ fn print_factor(r: &FactorBench) {
     }
 }
 
+fn print_scale(r: &ScaleBench) {
+    let gb = |b: u64| b as f64 / 1e9;
+    println!(
+        "ridgesim {} bench --scale: λ = {:e}, resolution {}: {} nodes, {} dofs, Hessian nnz {}, {} thread(s)",
+        r.ridgesim_version, r.config.lambda, r.config.resolution, r.nodes, r.dofs, r.hessian_nnz, r.threads
+    );
+    println!(
+        "  LDLᵀ factor (AMD): {} entries; the numeric factorisation needs {:.2} GB more{}",
+        r.factor_nnz,
+        gb(r.factor_bytes),
+        r.memory_budget_bytes.map_or(String::new(), |b| format!(" (budget for the process {:.1} GB)", gb(b)))
+    );
+    println!("  stage                          wall         peak memory");
+    for s in &r.stages {
+        let wall = s.seconds.map_or("skipped".to_string(), |t| format!("{t:.3} s"));
+        let mem = s.peak_rss_bytes.map_or("—".to_string(), |b| format!("{:.2} GB", gb(b)));
+        println!("  {:<30} {:>10}   {:>10}{}", s.stage, wall, mem, s.skipped.as_ref().map_or(String::new(), |w| format!("   ({w})")));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -223,5 +263,6 @@ mod tests {
         assert_eq!(field(run(args(&["--solvers", "--time-limit", "0"])).unwrap_err()), "time-limit");
         assert_eq!(field(run(args(&["--solvers", "--baselines", "bfgs"])).unwrap_err()), "baselines");
         assert_eq!(field(run(args(&["--modes", "--metric", "weird"])).unwrap_err()), "metric");
+        assert_eq!(field(run(args(&["--scale", "--memory-budget", "0"])).unwrap_err()), "memory-budget");
     }
 }
