@@ -167,6 +167,8 @@ pub struct ModesBench {
     pub ordering_s: f64,
     /// Shift-invert Krylov–Schur.
     pub shift_invert: ShiftInvertRun,
+    /// Shift-invert block Lanczos on the same matrix (blocks of `count` solves at once).
+    pub block: ShiftInvertRun,
     /// The baseline without shift-invert.
     pub baseline: LobpcgRun,
     /// LOBPCG's time to 1e-6 over shift-invert's time (none: LOBPCG never got there).
@@ -375,6 +377,8 @@ pub fn modes(config: &RidgeConfig, count: usize, metric: Metric, time_limit: f64
     let ordering_s = t.elapsed().as_secs_f64();
     let failed = |e: crate::modes::ModeError| Error::Failed(e.to_string());
     let si = lowest_modes_ordered(h.as_ref(), mass.as_deref(), Some(&order), &base).map_err(failed)?;
+    let block = lowest_modes_ordered(h.as_ref(), mass.as_deref(), Some(&order), &ModeSettings { method: EigenMethod::Block, ..base })
+        .map_err(failed)?;
     let lob_settings = ModeSettings { method: EigenMethod::Lobpcg, tolerance: 1e-6, time_limit, ..base };
     let lob = lowest_modes_ordered(h.as_ref(), mass.as_deref(), Some(&order), &lob_settings).map_err(failed)?;
     let max_error = lob.eigenvalues.iter().zip(&si.eigenvalues).map(|(a, b)| (a - b).abs() / b.abs()).fold(0.0, f64::max);
@@ -394,6 +398,16 @@ pub fn modes(config: &RidgeConfig, count: usize, metric: Metric, time_limit: f64
         relax_s: relax.seconds,
         hessian_assembly_s,
         ordering_s,
+        block: ShiftInvertRun {
+            seconds: block.seconds,
+            factor_seconds: block.factor_seconds,
+            factorizations: block.factorizations,
+            solves: block.applications,
+            shift: block.shift,
+            certificate: block.certificate,
+            max_relative_residual: rel_res(&block),
+            eigenvalues: block.eigenvalues,
+        },
         shift_invert: ShiftInvertRun {
             seconds: si.seconds,
             factor_seconds: si.factor_seconds,

@@ -29,7 +29,7 @@ fn rel(a: f64, b: f64) -> f64 {
 }
 
 fn check_against_dense(sparse: &Modes, dense: &Modes, what: &str) {
-    assert_eq!(sparse.method, EigenMethod::ShiftInvert, "{what}");
+    assert!(matches!(sparse.method, EigenMethod::ShiftInvert | EigenMethod::Block), "{what}");
     assert_eq!(dense.method, EigenMethod::Dense, "{what}");
     assert_eq!(sparse.eigenvalues.len(), dense.eigenvalues.len());
     assert!(sparse.eigenvalues.is_sorted(), "{what}: not ascending: {:?}", sparse.eigenvalues);
@@ -333,4 +333,54 @@ fn load_run_gives_the_equilibrium_at_a_load_and_at_a_delta() {
         other => panic!("{:?}", other.map(|s| s.delta)),
     }
     assert!(matches!(run.to_delta(-1e-3, 1e-4, &start), Err(LoadError::Target { .. })));
+}
+
+#[test]
+fn block_lanczos_matches_dense_and_krylov_schur() {
+    // The block variant of shift-invert: the same eigenpairs as dense and as Krylov–Schur, at
+    // rest in both metrics, on an indefinite shifted Hessian and on a clustered known spectrum,
+    // certified by the same inertia count.
+    let (ridge, q) = rest();
+    for metric in [Metric::Plain, Metric::Mass] {
+        let s = ModeSettings { count: 8, metric, threads: 1, method: EigenMethod::Block, ..Default::default() };
+        let block = lowest_modes(&ridge.model, q, &s).unwrap();
+        assert_eq!(block.method, EigenMethod::Block);
+        let dense = lowest_modes(&ridge.model, q, &ModeSettings { method: EigenMethod::Dense, ..s }).unwrap();
+        check_against_dense(&block, &dense, metric.name());
+        let ks = lowest_modes(&ridge.model, q, &ModeSettings { method: EigenMethod::ShiftInvert, ..s }).unwrap();
+        for (a, b) in block.eigenvalues.iter().zip(&ks.eigenvalues) {
+            assert!(rel(*a, *b) < 1e-9, "block {a} vs Krylov–Schur {b}");
+        }
+    }
+    let h = ridge.model.hessian(q, HessianKind::Exact);
+    let s = ModeSettings { count: 6, threads: 1, method: EigenMethod::Block, ..Default::default() };
+    let exact = lowest_modes_of(h.as_ref(), None, &ModeSettings { method: EigenMethod::Dense, ..s }).unwrap().eigenvalues;
+    let c = 0.5 * (exact[2] + exact[3]);
+    let mut shifted = h.clone();
+    for j in 0..shifted.ncols() {
+        let p = shifted.row_idx_of_col_raw(j).iter().position(|&i| i == j).unwrap();
+        shifted.val_of_col_mut(j)[p] -= c;
+    }
+    let block = lowest_modes_of(shifted.as_ref(), None, &s).unwrap();
+    let dense = lowest_modes_of(shifted.as_ref(), None, &ModeSettings { method: EigenMethod::Dense, ..s }).unwrap();
+    check_against_dense(&block, &dense, "shifted, block");
+    assert_eq!(block.negative_eigenvalues, Some(3));
+
+    let n = 2000;
+    let mut triplets = Vec::new();
+    for i in 0..n {
+        triplets.push(faer::sparse::Triplet::new(i, i, 2.0));
+        if i + 1 < n {
+            triplets.push(faer::sparse::Triplet::new(i, i + 1, -1.0));
+            triplets.push(faer::sparse::Triplet::new(i + 1, i, -1.0));
+        }
+    }
+    let a = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets).unwrap();
+    let k = 10;
+    let m = lowest_modes_of(a.as_ref(), None, &ModeSettings { count: k, threads: 1, method: EigenMethod::Block, ..Default::default() }).unwrap();
+    for j in 0..k {
+        let exact = 2.0 - 2.0 * ((j + 1) as f64 * std::f64::consts::PI / (n + 1) as f64).cos();
+        assert!(rel(m.eigenvalues[j], exact) < 1e-8, "block λ_{j}: {} vs {exact}", m.eigenvalues[j]);
+    }
+    assert_eq!(m.certificate.map(|c| c.1), Some(k));
 }

@@ -182,6 +182,17 @@ fn print_modes(r: &ModesBench) {
         si.max_relative_residual,
         si.certificate.is_some()
     );
+    let b = &r.block;
+    println!(
+        "  shift-invert block Lanczos: {:.3} s ({} factorisations {:.3} s, {} solves in blocks of {}), max ‖Av−λv‖/|λ| {:.1e}, inertia-certified: {}",
+        b.seconds,
+        b.factorizations,
+        b.factor_seconds,
+        b.solves,
+        r.count,
+        b.max_relative_residual,
+        b.certificate.is_some()
+    );
     let fmt = |t: Option<f64>| t.map_or(format!("not within {} s", lob.time_limit_s), |t| format!("{t:.2} s"));
     println!(
         "  baseline LOBPCG (Jacobi):  {:.3} s, {} iterations, {} products, {}/{} converged by residual, max |λ − λ_si|/λ_si {:.1e}",

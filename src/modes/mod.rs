@@ -20,6 +20,10 @@
 //!   missed. The factorisations use a geometric
 //!   [`crate::solve::ordering::nested_dissection`] order of the mesh (a third
 //!   faster than AMD at 10⁵ nodes, same fill).
+//! * [`EigenMethod::Block`]: the same shift-invert, certificate and Rayleigh–Ritz, with a block
+//!   Lanczos (full reorthogonalisation, restarts from the wanted Ritz vectors, one final block
+//!   inverse-iteration step) whose every step solves `count` right-hand sides at once, so the
+//!   factor is read once per block. BENCHMARKS.md says where that pays.
 //! * [`EigenMethod::Dense`]: dense eigendecompositions, for small meshes, to validate the sparse
 //!   path: of A (the inertia) and of (A − σI)⁻¹ by dense Cholesky (the lowest modes to relative
 //!   precision also for the graded mass metric, where Householder on A is good only to ~1e-4).
@@ -98,6 +102,9 @@ pub enum EigenMethod {
     #[serde(rename = "sparse")]
     #[value(name = "sparse")]
     ShiftInvert,
+    /// Shift-invert block Lanczos on the same factorisation: each Krylov step solves a block of
+    /// `count` right-hand sides at once, reading the factor once per block.
+    Block,
     /// Dense symmetric eigendecomposition (small meshes only).
     Dense,
     /// Baseline without shift-invert: Jacobi-preconditioned block LOBPCG.
@@ -109,6 +116,7 @@ impl EigenMethod {
     pub fn description(&self) -> &'static str {
         match self {
             EigenMethod::ShiftInvert => "shift-invert Krylov–Schur",
+            EigenMethod::Block => "shift-invert block Lanczos",
             EigenMethod::Dense => "dense",
             EigenMethod::Lobpcg => "LOBPCG",
         }
@@ -120,9 +128,10 @@ impl std::str::FromStr for EigenMethod {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "sparse" => Ok(EigenMethod::ShiftInvert),
+            "block" => Ok(EigenMethod::Block),
             "dense" => Ok(EigenMethod::Dense),
             "lobpcg" => Ok(EigenMethod::Lobpcg),
-            _ => Err(InputError::new("method", format!("got '{s}', allowed: sparse, dense, lobpcg"))),
+            _ => Err(InputError::new("method", format!("got '{s}', allowed: sparse, block, dense, lobpcg"))),
         }
     }
 }
@@ -390,13 +399,13 @@ pub fn lowest_modes_ordered(
     let a = a.as_ref();
     let mut out = match settings.method {
         EigenMethod::Dense => dense::dense_modes(a, settings)?,
-        EigenMethod::ShiftInvert if n <= shift_invert::krylov_max_dim(settings.count + 2) + 1 => {
+        EigenMethod::ShiftInvert | EigenMethod::Block if n <= shift_invert::krylov_max_dim(settings.count + 2) + 1 => {
             // Too small for a Krylov subspace: the dense problem is cheap and exact.
             let mut m = dense::dense_modes(a, settings)?;
-            m.method = EigenMethod::ShiftInvert;
+            m.method = settings.method;
             m
         }
-        EigenMethod::ShiftInvert => shift_invert::shift_invert(a, order, settings)?,
+        EigenMethod::ShiftInvert | EigenMethod::Block => shift_invert::shift_invert(a, order, settings)?,
         EigenMethod::Lobpcg => lobpcg::lobpcg(a, order, settings)?,
     };
     out.metric = settings.metric;

@@ -2,7 +2,7 @@
 //! thick-restart Lanczos) on (A − σI)⁻¹ applied by one sparse LDLᵀ solve, σ lowered until
 //! A − σI is positive definite, a Rayleigh–Ritz step on A itself, and an inertia certificate.
 
-use super::linalg::{col_slice, diagonal, gershgorin, inertia_at_zero, rayleigh_ritz, residuals};
+use super::linalg::{col_slice, dense_eigen, diagonal, gershgorin, inertia_at_zero, mul, orthonormalize, rayleigh_ritz, residuals, sub_mul, tmul};
 use super::{EigenMethod, ModeError, ModeSettings, Modes};
 use crate::rng::SplitMix64;
 use crate::solve::ldlt::{Inertia, LdltError, SparseLdlt};
@@ -130,7 +130,11 @@ pub(super) fn shift_invert(
     let mut attempts = 0;
     loop {
         attempts += 1;
-        let (vecs, apps) = krylov_schur(&mut ldlt, n, want, settings, par)?;
+        let (vecs, apps) = if settings.method == EigenMethod::Block {
+            block_lanczos(&mut ldlt, n, want, settings, par)?
+        } else {
+            krylov_schur(&mut ldlt, n, want, settings, par)?
+        };
         applications += apps;
         // Rayleigh–Ritz on A itself: λ to round-off, residuals in A's own terms.
         let (vals, vecs) = rayleigh_ritz(a, vecs.as_ref(), par)?;
@@ -175,7 +179,7 @@ pub(super) fn shift_invert(
         let residuals = residuals(a, &vals[..k], &vectors[..k]);
         return Ok(Modes {
             metric: settings.metric,
-            method: EigenMethod::ShiftInvert,
+            method: if settings.method == EigenMethod::Block { EigenMethod::Block } else { EigenMethod::ShiftInvert },
             eigenvalues: vals[..k].to_vec(),
             vectors: vectors[..k].to_vec(),
             residuals,
@@ -225,4 +229,121 @@ fn krylov_schur(ldlt: &mut SparseLdlt, n: usize, want: usize, settings: &ModeSet
         return Err(ModeError::NotConverged { converged: info.n_converged_eigen, wanted: want });
     }
     Ok((vecs, op.applications.load(Ordering::Relaxed)))
+}
+
+/// Block Lanczos on (A − σI)⁻¹ with the factorisation in `ldlt`, full reorthogonalisation and
+/// restarts from the wanted Ritz vectors: the vectors of the `want` largest θ (n × want) and the
+/// number of columns solved. Each step solves a whole block of `want` right-hand sides at once,
+/// so the factor — the memory traffic that bounds a solve — is read once per block instead of once
+/// per vector. Converged when every wanted Ritz pair's residual ‖(A − σI)⁻¹y − θy‖ is below
+/// `tolerance` × its own θ (floored at 1e-16 × the largest θ).
+fn block_lanczos(ldlt: &mut SparseLdlt, n: usize, want: usize, settings: &ModeSettings, par: Par) -> Result<(Mat<f64>, usize), ModeError> {
+    let max_dim = krylov_max_dim(want);
+    if max_dim >= n {
+        return Err(ModeError::KrylovSpace { want, max_dim, n });
+    }
+    let seed = SplitMix64::vector(n * want, 0x05EE_D0F4_D0E5);
+    let mut start = Mat::from_fn(n, want, |i, j| seed[j * n + i]);
+    let mut applications = 0;
+    for _ in 0..=settings.max_restarts.min(50) {
+        let mut basis = vec![orthonormalize(start.clone())];
+        let mut offsets = vec![0usize];
+        let mut t = Mat::<f64>::zeros(max_dim + want, max_dim + want);
+        loop {
+            let j = basis.len() - 1;
+            let mut w = basis[j].clone();
+            ldlt.solve_block_in_place(w.as_mut(), par);
+            applications += w.ncols();
+            // Two passes of block Gram–Schmidt against every block: the projections are the
+            // blocks T_ij = V_iᵀ (A − σI)⁻¹ V_j, i ≤ j, of the projected operator.
+            for _ in 0..2 {
+                for (i, vi) in basis.iter().enumerate() {
+                    let c = tmul(vi.as_ref(), w.as_ref(), par);
+                    sub_mul(w.as_mut(), vi.as_ref(), c.as_ref(), par);
+                    for r in 0..c.nrows() {
+                        for q in 0..c.ncols() {
+                            t[(offsets[i] + r, offsets[j] + q)] += c[(r, q)];
+                        }
+                    }
+                }
+            }
+            let dim = offsets[j] + basis[j].ncols();
+            let tt = Mat::from_fn(dim, dim, |r, c| {
+                // The upper blocks were computed; mirror them (the diagonal blocks symmetrised).
+                let (a, b) = if r <= c { (r, c) } else { (c, r) };
+                let bi = offsets.partition_point(|&o| o <= a) - 1;
+                let bj = offsets.partition_point(|&o| o <= b) - 1;
+                if bi == bj { 0.5 * (t[(r, c)] + t[(c, r)]) } else { t[(a, b)] }
+            });
+            let (vals, z) = dense_eigen(tt.as_ref(), par)?;
+            let top = vals[dim - 1].abs();
+            let k = want.min(dim);
+            // Residual of the Ritz pair (θ, V z): w times z's rows of the last block.
+            let last = offsets[j]..dim;
+            let residual = |col: usize| {
+                let zl = Mat::from_fn(last.len(), 1, |r, _| z[(last.start + r, col)]);
+                mul(w.as_ref(), zl.as_ref(), par).col(0).norm_l2()
+            };
+            // Each pair to `tolerance` of its own θ (so ‖Ay − λy‖ ≲ tolerance·λ for every wanted
+            // pair, not only the lowest), floored at round-off of the largest.
+            let converged =
+                k == want && (dim - want..dim).all(|col| residual(col) <= (settings.tolerance * vals[col].abs()).max(1e-16 * top));
+            let full = dim + want > max_dim;
+            if converged || full {
+                let mut y = Mat::<f64>::zeros(n, want);
+                for (bi, vb) in basis.iter().enumerate() {
+                    let zb = Mat::from_fn(vb.ncols(), want, |r, c| z[(offsets[bi] + r, dim - want + c)]);
+                    faer::linalg::matmul::matmul(y.as_mut(), faer::Accum::Add, vb.as_ref(), zb.as_ref(), 1.0, par);
+                }
+                if converged {
+                    // One more block solve: the residual in (A − σI)⁻¹ is tiny, but its part
+                    // along A's stiff directions is amplified by ‖A‖ in A's own residual; one
+                    // step of inverse iteration damps that part by θ_stiff/θ before the
+                    // caller's Rayleigh–Ritz on A.
+                    ldlt.solve_block_in_place(y.as_mut(), par);
+                    applications += want;
+                    return Ok((y, applications));
+                }
+                start = y;
+                break;
+            }
+            // Keep every column that is not round-off: a direction dropped here would be missing
+            // from the Lanczos relation of every later step (and its residual estimate).
+            let q = orthonormal_columns(w, 1e-14);
+            if q.ncols() == 0 {
+                // An invariant subspace smaller than the wanted pairs.
+                return Err(ModeError::NotConverged { converged: k, wanted: want });
+            }
+            offsets.push(dim);
+            basis.push(q);
+        }
+    }
+    Err(ModeError::NotConverged { converged: 0, wanted: want })
+}
+
+/// Orthonormal basis of the columns of `y` by modified Gram–Schmidt, twice; a column whose norm
+/// falls below `drop_below` of its original norm is dropped as dependent.
+fn orthonormal_columns(mut y: Mat<f64>, drop_below: f64) -> Mat<f64> {
+    let n = y.nrows();
+    let mut kept: Vec<usize> = Vec::new();
+    for j in 0..y.ncols() {
+        let n0 = y.col(j).norm_l2();
+        for _ in 0..2 {
+            for &i in &kept {
+                let r = (0..n).map(|t| y[(t, i)] * y[(t, j)]).sum::<f64>();
+                for t in 0..n {
+                    let v = y[(t, i)];
+                    y[(t, j)] -= r * v;
+                }
+            }
+        }
+        let nj = y.col(j).norm_l2();
+        if nj > drop_below * n0 && nj > 0.0 {
+            for t in 0..n {
+                y[(t, j)] /= nj;
+            }
+            kept.push(j);
+        }
+    }
+    Mat::from_fn(n, kept.len(), |i, c| y[(i, kept[c])])
 }

@@ -297,6 +297,27 @@ impl SparseLdlt {
         LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(Conj::No, rhs, par, stack);
     }
 
+    /// Solve A X = B for a block of right-hand sides in place (`rhs` is n × k): the factor is
+    /// read once for all k columns, so a block costs far less than k single solves.
+    ///
+    /// # Panics
+    /// If `rhs.nrows() != self.n()` or if there is no successful factorization.
+    pub fn solve_block_in_place(&mut self, rhs: MatMut<'_, f64>, par: Par) {
+        assert_eq!(rhs.nrows(), self.n, "rhs rows do not match the matrix size");
+        assert!(self.factorized, "SparseLdlt::solve_block_in_place called without a successful factorize");
+        if self.n == 0 || rhs.ncols() == 0 {
+            return;
+        }
+        self.ensure_scratch(par);
+        let req = self.symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par);
+        if !MemStack::new(&mut self.mem).can_hold(req) {
+            let cur = scratch_req(&self.symbolic, self.scratch_par);
+            self.mem = MemBuffer::new(req.or(cur));
+        }
+        let stack = MemStack::new(&mut self.mem);
+        LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(Conj::No, rhs, par, stack);
+    }
+
     /// Stored entries of the factor L (its fill, diagonal blocks included).
     pub fn factor_nnz(&self) -> usize {
         self.l_values.len()
