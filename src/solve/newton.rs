@@ -73,6 +73,29 @@ pub(crate) fn factorize_positive(
     }
 }
 
+/// Factorize H + σI with the smallest σ ∈ {σ₀, 10σ₀, …} (σ₀ > 0) that gives no negative pivot,
+/// up to `max_shift`, without first trying σ = 0: once an exact step has needed a shift, the
+/// next one almost always does too, and the unshifted try is a wasted factorisation.
+pub(crate) fn factorize_shifted_from(
+    ldlt: &mut SparseLdlt,
+    model: &Model,
+    values: &[f64],
+    start_shift: f64,
+    max_shift: f64,
+    par: faer::Par,
+) -> Result<Option<(f64, Inertia)>, MinimizeError> {
+    let a = model.pattern().matrix_ref(values);
+    let mut shift = start_shift;
+    while shift <= max_shift && shift.is_finite() {
+        match ldlt.factorize(a, shift, par) {
+            Ok(inertia) if inertia.negative == 0 => return Ok(Some((shift, inertia))),
+            Ok(_) | Err(LdltError::Breakdown(_)) => shift *= 10.0,
+            Err(e) => return Err(MinimizeError::Linear(e.to_string())),
+        }
+    }
+    Ok(None)
+}
+
 /// The most negative eigenvector of H, by inverse iteration on H + σI (σ makes it positive
 /// definite, so (H + σI)⁻¹'s dominant eigenvector is H's lowest). Stops when the growth factor
 /// ‖(H + σI)⁻¹v‖ has settled to 1e-10 (at most 60 solves).
@@ -292,7 +315,15 @@ pub fn minimize_in(
             model.energy_gradient_hessian(&q, &mut g, h, HessianKind::Exact);
             let scale = diagonal_scale(model, h);
             let t1 = Instant::now();
-            if let Some((s, _)) = factorize_positive(ldlt, model, h, 0.1 * shift, newton.max_exact_shift * scale, scale, par)? {
+            // After a shifted exact step, start from a tenth of that shift (an unshifted try
+            // would almost surely fail again); σ = 0 is tried again once the shift has decayed.
+            let lagged = shift > 1e-9 * scale;
+            let found = if lagged {
+                factorize_shifted_from(ldlt, model, h, 0.1 * shift, newton.max_exact_shift * scale, par)?
+            } else {
+                factorize_positive(ldlt, model, h, 0.1 * shift, newton.max_exact_shift * scale, scale, par)?
+            };
+            if let Some((s, _)) = found {
                 used_shift = s;
                 factored = true;
             }
