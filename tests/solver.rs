@@ -174,10 +174,12 @@ fn a_workspace_reuses_its_analysis_and_the_factorised_minimum_for_the_lowest_eig
     let par = faer::Par::Seq;
     let reused = workspace.lowest_eigenvalue(model, &a.q, par).unwrap();
     let anew = newton::lowest_eigenvalue(model, &a.q, par).unwrap();
-    assert!((reused - anew).abs() <= 1e-12 * anew.abs(), "{reused} vs {anew}");
+    // The kept factorisation is used by Lanczos, the fresh one by inverse iteration: the same
+    // eigenvalue, Lanczos's to 1e-10 of the dense one.
+    assert!((reused - anew).abs() <= 1e-9 * anew.abs(), "{reused} vs {anew}");
     let h = model.hessian(&a.q, HessianKind::Exact);
     let dense = h.to_dense().self_adjoint_eigenvalues(faer::Side::Lower).unwrap()[0];
-    assert!((reused - dense).abs() <= 1e-6 * dense.abs(), "{reused} vs dense {dense}");
+    assert!((reused - dense).abs() <= 1e-10 * dense.abs(), "{reused} vs dense {dense}");
     // At another state the workspace does not pretend: it factorises there.
     let q1: Vec<f64> = a.q.iter().map(|x| 0.999 * x).collect();
     let other = workspace.lowest_eigenvalue(model, &q1, par).unwrap();

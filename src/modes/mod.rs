@@ -42,6 +42,7 @@ mod linalg;
 mod lobpcg;
 mod shape;
 mod shift_invert;
+pub(crate) use shift_invert::block_lanczos;
 mod summary;
 pub mod track;
 

@@ -237,7 +237,7 @@ fn krylov_schur(ldlt: &mut SparseLdlt, n: usize, want: usize, settings: &ModeSet
 /// so the factor — the memory traffic that bounds a solve — is read once per block instead of once
 /// per vector. Converged when every wanted Ritz pair's residual ‖(A − σI)⁻¹y − θy‖ is below
 /// `tolerance` × its own θ (floored at 1e-16 × the largest θ).
-fn block_lanczos(ldlt: &mut SparseLdlt, n: usize, want: usize, settings: &ModeSettings, par: Par) -> Result<(Mat<f64>, usize), ModeError> {
+pub(crate) fn block_lanczos(ldlt: &mut SparseLdlt, n: usize, want: usize, settings: &ModeSettings, par: Par) -> Result<(Mat<f64>, usize), ModeError> {
     let max_dim = krylov_max_dim(want);
     if max_dim >= n {
         return Err(ModeError::KrylovSpace { want, max_dim, n });

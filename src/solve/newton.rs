@@ -198,7 +198,13 @@ impl Workspace {
             return lowest_eigenvalue_with(&mut self.ldlt, model, q, par);
         }
         let n = model.n_dofs();
-        let v = lowest_mode(&mut self.ldlt, n, par);
+        // Lanczos on H⁻¹ (converges in tens of solves where inverse iteration may need 60, and
+        // does not stall on a close second eigenvalue); inverse iteration where it cannot run.
+        let settings = crate::modes::ModeSettings { count: 1, ..Default::default() };
+        let v = match crate::modes::block_lanczos(&mut self.ldlt, n, 1, &settings, par) {
+            Ok((y, _)) => y.col(0).iter().copied().collect(),
+            Err(_) => lowest_mode(&mut self.ldlt, n, par),
+        };
         let mut hv = vec![0.0; n];
         model.pattern().mul_vec(&self.hessian, &v, &mut hv);
         Some(dot(&v, &hv) / dot(&v, &v))
