@@ -377,7 +377,8 @@ fn block_lanczos_matches_dense_and_krylov_schur() {
     }
     let a = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets).unwrap();
     let k = 10;
-    let m = lowest_modes_of(a.as_ref(), None, &ModeSettings { count: k, threads: 1, method: EigenMethod::Block, ..Default::default() }).unwrap();
+    let m = lowest_modes_of(a.as_ref(), None, &ModeSettings { count: k, threads: 1, method: EigenMethod::Block, ..Default::default() })
+        .unwrap();
     for j in 0..k {
         let exact = 2.0 - 2.0 * ((j + 1) as f64 * std::f64::consts::PI / (n + 1) as f64).cos();
         assert!(rel(m.eigenvalues[j], exact) < 1e-8, "block λ_{j}: {} vs {exact}", m.eigenvalues[j]);

@@ -2,7 +2,9 @@
 //! thick-restart Lanczos) on (A − σI)⁻¹ applied by one sparse LDLᵀ solve, σ lowered until
 //! A − σI is positive definite, a Rayleigh–Ritz step on A itself, and an inertia certificate.
 
-use super::linalg::{col_slice, dense_eigen, diagonal, gershgorin, inertia_at_zero, mul, orthonormalize, rayleigh_ritz, residuals, sub_mul, tmul};
+use super::linalg::{
+    col_slice, dense_eigen, diagonal, gershgorin, inertia_at_zero, mul, orthonormalize, rayleigh_ritz, residuals, sub_mul, tmul,
+};
 use super::{EigenMethod, ModeError, ModeSettings, Modes};
 use crate::rng::SplitMix64;
 use crate::solve::ldlt::{Inertia, LdltError, SparseLdlt};
@@ -237,7 +239,13 @@ fn krylov_schur(ldlt: &mut SparseLdlt, n: usize, want: usize, settings: &ModeSet
 /// so the factor — the memory traffic that bounds a solve — is read once per block instead of once
 /// per vector. Converged when every wanted Ritz pair's residual ‖(A − σI)⁻¹y − θy‖ is below
 /// `tolerance` × its own θ (floored at 1e-16 × the largest θ).
-pub(crate) fn block_lanczos(ldlt: &mut SparseLdlt, n: usize, want: usize, settings: &ModeSettings, par: Par) -> Result<(Mat<f64>, usize), ModeError> {
+pub(crate) fn block_lanczos(
+    ldlt: &mut SparseLdlt,
+    n: usize,
+    want: usize,
+    settings: &ModeSettings,
+    par: Par,
+) -> Result<(Mat<f64>, usize), ModeError> {
     let max_dim = krylov_max_dim(want);
     if max_dim >= n {
         return Err(ModeError::KrylovSpace { want, max_dim, n });
