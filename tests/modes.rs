@@ -135,11 +135,8 @@ fn indefinite_matrices_negative_count_equals_inertia() {
     }
 }
 
-#[test]
-fn known_spectrum_of_a_path_laplacian() {
-    // Tridiagonal (−1, 2, −1) with n = 2000: λ_j = 2 − 2cos(jπ/(n+1)), tightly clustered at the
-    // bottom (relative gaps ~ 1).
-    let n = 2000;
+/// Tridiagonal (−1, 2, −1) of size n: λ_j = 2 − 2cos(jπ/(n+1)).
+fn path_laplacian(n: usize) -> faer::sparse::SparseColMat<usize, f64> {
     let mut triplets = Vec::new();
     for i in 0..n {
         triplets.push(faer::sparse::Triplet::new(i, i, 2.0));
@@ -148,7 +145,15 @@ fn known_spectrum_of_a_path_laplacian() {
             triplets.push(faer::sparse::Triplet::new(i + 1, i, -1.0));
         }
     }
-    let a = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets).unwrap();
+    faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets).unwrap()
+}
+
+#[test]
+fn known_spectrum_of_a_path_laplacian() {
+    // Tridiagonal (−1, 2, −1) with n = 2000: λ_j = 2 − 2cos(jπ/(n+1)), tightly clustered at the
+    // bottom (relative gaps ~ 1).
+    let n = 2000;
+    let a = path_laplacian(n);
     let k = 10;
     let m = lowest_modes_of(a.as_ref(), None, &ModeSettings { count: k, threads: 1, ..Default::default() }).unwrap();
     for j in 0..k {
@@ -367,15 +372,7 @@ fn block_lanczos_matches_dense_and_krylov_schur() {
     assert_eq!(block.negative_eigenvalues, Some(3));
 
     let n = 2000;
-    let mut triplets = Vec::new();
-    for i in 0..n {
-        triplets.push(faer::sparse::Triplet::new(i, i, 2.0));
-        if i + 1 < n {
-            triplets.push(faer::sparse::Triplet::new(i, i + 1, -1.0));
-            triplets.push(faer::sparse::Triplet::new(i + 1, i, -1.0));
-        }
-    }
-    let a = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets).unwrap();
+    let a = path_laplacian(n);
     let k = 10;
     let m = lowest_modes_of(a.as_ref(), None, &ModeSettings { count: k, threads: 1, method: EigenMethod::Block, ..Default::default() })
         .unwrap();

@@ -105,7 +105,13 @@ pub(super) fn rayleigh_ritz(a: SparseColMatRef<'_, usize, f64>, y: MatRef<'_, f6
 }
 
 /// Orthonormal basis of the columns (modified Gram–Schmidt, twice; dependent columns dropped).
-pub(super) fn orthonormalize(mut y: Mat<f64>) -> Mat<f64> {
+pub(super) fn orthonormalize(y: Mat<f64>) -> Mat<f64> {
+    orthonormal_columns(y, 1e-10)
+}
+
+/// [`orthonormalize`] with the threshold explicit: a column whose norm falls below `drop_below`
+/// of its original norm is dropped as dependent.
+pub(super) fn orthonormal_columns(mut y: Mat<f64>, drop_below: f64) -> Mat<f64> {
     let n = y.nrows();
     let mut kept: Vec<usize> = Vec::new();
     for j in 0..y.ncols() {
@@ -120,7 +126,7 @@ pub(super) fn orthonormalize(mut y: Mat<f64>) -> Mat<f64> {
             }
         }
         let nj = y.col(j).norm_l2();
-        if nj > 1e-10 * n0 && nj > 0.0 {
+        if nj > drop_below * n0 && nj > 0.0 {
             for t in 0..n {
                 y[(t, j)] /= nj;
             }

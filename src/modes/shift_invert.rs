@@ -3,7 +3,8 @@
 //! A − σI is positive definite, a Rayleigh–Ritz step on A itself, and an inertia certificate.
 
 use super::linalg::{
-    col_slice, dense_eigen, diagonal, gershgorin, inertia_at_zero, mul, orthonormalize, rayleigh_ritz, residuals, sub_mul, tmul,
+    col_slice, dense_eigen, diagonal, gershgorin, inertia_at_zero, mul, orthonormal_columns, orthonormalize, rayleigh_ritz, residuals,
+    sub_mul, tmul,
 };
 use super::{EigenMethod, ModeError, ModeSettings, Modes};
 use crate::rng::SplitMix64;
@@ -327,31 +328,4 @@ pub(crate) fn block_lanczos(
         }
     }
     Err(ModeError::NotConverged { converged: 0, wanted: want })
-}
-
-/// Orthonormal basis of the columns of `y` by modified Gram–Schmidt, twice; a column whose norm
-/// falls below `drop_below` of its original norm is dropped as dependent.
-fn orthonormal_columns(mut y: Mat<f64>, drop_below: f64) -> Mat<f64> {
-    let n = y.nrows();
-    let mut kept: Vec<usize> = Vec::new();
-    for j in 0..y.ncols() {
-        let n0 = y.col(j).norm_l2();
-        for _ in 0..2 {
-            for &i in &kept {
-                let r = (0..n).map(|t| y[(t, i)] * y[(t, j)]).sum::<f64>();
-                for t in 0..n {
-                    let v = y[(t, i)];
-                    y[(t, j)] -= r * v;
-                }
-            }
-        }
-        let nj = y.col(j).norm_l2();
-        if nj > drop_below * n0 && nj > 0.0 {
-            for t in 0..n {
-                y[(t, j)] /= nj;
-            }
-            kept.push(j);
-        }
-    }
-    Mat::from_fn(n, kept.len(), |i, c| y[(i, kept[c])])
 }
