@@ -384,8 +384,7 @@ pub fn modes(config: &RidgeConfig, count: usize, metric: Metric, time_limit: f64
     let max_error = lob.eigenvalues.iter().zip(&si.eigenvalues).map(|(a, b)| (a - b).abs() / b.abs()).fold(0.0, f64::max);
     let t6 = time_to_accuracy(&lob.history, &si.eigenvalues, 1e-6);
     let t3 = time_to_accuracy(&lob.history, &si.eigenvalues, 1e-3);
-    let rel_res =
-        |m: &crate::modes::Modes| m.residuals.iter().zip(&m.eigenvalues).map(|(r, l)| r / l.abs().max(1e-300)).fold(0.0, f64::max);
+    let speedup_to_1e_6 = t6.map(|t| t / si.seconds);
     Ok(ModesBench {
         ridgesim_version: crate::VERSION.to_string(),
         config: *config,
@@ -398,26 +397,8 @@ pub fn modes(config: &RidgeConfig, count: usize, metric: Metric, time_limit: f64
         relax_s: relax.seconds,
         hessian_assembly_s,
         ordering_s,
-        block: ShiftInvertRun {
-            seconds: block.seconds,
-            factor_seconds: block.factor_seconds,
-            factorizations: block.factorizations,
-            solves: block.applications,
-            shift: block.shift,
-            certificate: block.certificate,
-            max_relative_residual: rel_res(&block),
-            eigenvalues: block.eigenvalues,
-        },
-        shift_invert: ShiftInvertRun {
-            seconds: si.seconds,
-            factor_seconds: si.factor_seconds,
-            factorizations: si.factorizations,
-            solves: si.applications,
-            shift: si.shift,
-            certificate: si.certificate,
-            max_relative_residual: rel_res(&si),
-            eigenvalues: si.eigenvalues,
-        },
+        block: shift_invert_run(block),
+        shift_invert: shift_invert_run(si),
         baseline: LobpcgRun {
             method: "lobpcg (Jacobi)".to_string(),
             seconds: lob.seconds,
@@ -426,13 +407,32 @@ pub fn modes(config: &RidgeConfig, count: usize, metric: Metric, time_limit: f64
             products: lob.applications,
             converged_by_residual: lob.converged,
             max_relative_eigenvalue_error: max_error,
-            max_relative_residual: rel_res(&lob),
+            max_relative_residual: max_relative_residual(&lob),
             eigenvalues: lob.eigenvalues,
             seconds_to_1e_3: t3,
             seconds_to_1e_6: t6,
         },
-        speedup_to_1e_6: t6.map(|t| t / si.seconds),
+        speedup_to_1e_6,
     })
+}
+
+/// The largest ‖Av − λv‖/|λ| of a set of modes.
+fn max_relative_residual(m: &crate::modes::Modes) -> f64 {
+    m.residuals.iter().zip(&m.eigenvalues).map(|(r, l)| r / l.abs().max(1e-300)).fold(0.0, f64::max)
+}
+
+/// A shift-invert run's figures, for [`ModesBench`].
+fn shift_invert_run(m: crate::modes::Modes) -> ShiftInvertRun {
+    ShiftInvertRun {
+        seconds: m.seconds,
+        factor_seconds: m.factor_seconds,
+        factorizations: m.factorizations,
+        solves: m.applications,
+        shift: m.shift,
+        certificate: m.certificate,
+        max_relative_residual: max_relative_residual(&m),
+        eigenvalues: m.eigenvalues,
+    }
 }
 
 /// Newton's factorisation of the projected Hessian at the rest guess (shifted by 1e-8 of the
@@ -493,20 +493,22 @@ pub fn factor(config: &RidgeConfig, threads: &[usize], repeat: usize) -> Result<
     })
 }
 
-/// Peak resident memory of this process so far (Linux `VmHWM`), in bytes; None elsewhere.
-pub fn peak_rss_bytes() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+/// The `KEY:   N kB` line of a Linux /proc file, in bytes; None elsewhere.
+fn proc_kb(path: &str, key: &str) -> Option<u64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let line = text.lines().find(|l| l.strip_prefix(key).is_some_and(|rest| rest.starts_with(':')))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024)
 }
 
+/// Peak resident memory of this process so far (Linux `VmHWM`), in bytes; None elsewhere.
+pub fn peak_rss_bytes() -> Option<u64> {
+    proc_kb("/proc/self/status", "VmHWM")
+}
+
 /// Memory the kernel reports as available for new allocations (Linux `MemAvailable`), in bytes.
 pub fn available_memory_bytes() -> Option<u64> {
-    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
+    proc_kb("/proc/meminfo", "MemAvailable")
 }
 
 /// One stage of [`scale`]: its wall time and the process's peak resident memory after it.
@@ -545,13 +547,13 @@ pub struct ScaleBench {
     /// Peak resident memory the process may reach with the numeric factorisation (bytes), or
     /// None for no limit.
     pub memory_budget_bytes: Option<u64>,
-    /// Mesh + model, energy + gradient, + exact Hessian, symbolic analysis, numeric
-    /// factorisation of the projected Hessian at the start guess (as Newton's first step).
+    /// Mesh + model, energy + gradient, + projected Hessian, symbolic analysis, numeric
+    /// factorisation of that Hessian at the start guess (as Newton's first step).
     pub stages: Vec<ScaleStage>,
 }
 
 /// How far one ridge scales on this machine: building the mesh and model, one energy + gradient
-/// and one energy + gradient + exact Hessian assembly, Newton's symbolic analysis (AMD) and one
+/// and one energy + gradient + projected Hessian assembly, Newton's symbolic analysis (AMD) and one
 /// numeric LDLᵀ of the projected Hessian at the start guess, each with its wall time and the
 /// process's peak resident memory after it. The numeric factorisation is skipped, with the
 /// reason, when the memory held before it plus what it needs (known exactly from the symbolic

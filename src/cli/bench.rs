@@ -48,7 +48,7 @@ pub struct BenchArgs {
     /// Instead of assembly: how far one mesh scales here — build, one gradient, one Hessian, the
     /// symbolic analysis and one numeric LDLᵀ (Newton's first step), each with its wall time and
     /// the peak resident memory after it, on the first --threads count. The factorisation is
-    /// skipped, with the reason, when the memory it needs exceeds --memory-budget.
+    /// skipped, with the memory it would need, when the process would exceed --memory-budget.
     #[arg(long, conflicts_with_all = ["solvers", "modes", "factor"])]
     pub scale: bool,
     /// Peak memory the process may reach with the numeric factorisation of --scale, in GB,

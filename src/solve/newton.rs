@@ -57,19 +57,10 @@ pub(crate) fn factorize_positive(
     scale: f64,
     par: faer::Par,
 ) -> Result<Option<(f64, Inertia)>, MinimizeError> {
-    let a = model.pattern().matrix_ref(values);
-    let mut shift = 0.0;
-    loop {
-        match ldlt.factorize(a, shift, par) {
-            Ok(inertia) if inertia.negative == 0 => return Ok(Some((shift, inertia))),
-            Ok(_) | Err(LdltError::Breakdown(_)) => {
-                shift = if shift == 0.0 { start_shift.max(1e-10 * scale) } else { shift * 10.0 };
-                if shift > max_shift || !shift.is_finite() {
-                    return Ok(None);
-                }
-            }
-            Err(e) => return Err(MinimizeError::Linear(e.to_string())),
-        }
+    match ldlt.factorize(model.pattern().matrix_ref(values), 0.0, par) {
+        Ok(inertia) if inertia.negative == 0 => Ok(Some((0.0, inertia))),
+        Ok(_) | Err(LdltError::Breakdown(_)) => factorize_shifted_from(ldlt, model, values, start_shift.max(1e-10 * scale), max_shift, par),
+        Err(e) => Err(MinimizeError::Linear(e.to_string())),
     }
 }
 
