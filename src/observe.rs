@@ -263,3 +263,126 @@ pub fn sag(ridge: &Ridge, x: &[Vec3]) -> f64 {
     let dh = crate::vec3::scale(1.0 / dd.sqrt(), d);
     norm(sub(r, crate::vec3::scale(dot(r, dh), dh)))
 }
+
+/// Distance from either vertex (u = ±½, v = 0) inside which triangles belong to a vertex core
+/// and are left out of the new-ridge search (the cores carry large curvatures of every sign
+/// before and after buckling; the same 0.05 the buckle position uses on the ridge line).
+pub const VERTEX_CORE_RADIUS: f64 = 0.05;
+
+/// One new ridge of a buckled state (docs/model.md §7): a connected patch of triangles (sharing
+/// at least a node) where the longitudinal curvature changed by at least the search threshold.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NewRidge {
+    /// Area-weighted centre (u, v) of the patch, material coordinates (X).
+    pub centre: [f64; 2],
+    /// The centre's position as a fraction of the ridge length from the nearer vertex, ≤ ½.
+    pub position: f64,
+    /// Extent across the original ridge (v) of the patch's nodes, X: the new ridge's length
+    /// when it runs across the ridge line, as the paper's do.
+    pub length: f64,
+    /// Extent along the original ridge (u) of the patch's nodes, X.
+    pub extent_along: f64,
+    /// Largest |ΔC_uu| in the patch, 1/X.
+    pub peak_curvature: f64,
+    /// Material area of the patch, X².
+    pub area: f64,
+    /// Triangles in the patch.
+    pub triangles: usize,
+}
+
+/// The new ridges of a buckled state, found against the state before buckling.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NewRidges {
+    /// The scale the threshold is a fraction of: |C_⊥| at the resting ridge's midpoint, 1/X.
+    pub reference_curvature: f64,
+    /// |ΔC_uu| a triangle needs to belong to a new ridge: half the reference, 1/X.
+    pub threshold_curvature: f64,
+    /// Number of patches.
+    pub count: usize,
+    /// The patches, the strongest first.
+    pub ridges: Vec<NewRidge>,
+}
+
+/// New ridges (docs/model.md §7): the connected patches of triangles, outside the vertex cores,
+/// whose longitudinal curvature C_uu changed between `before` (the threshold) and `after` (the
+/// first buckled state) by at least ½·`reference_curvature` in magnitude. A new ridge crossing
+/// the original one folds the sheet about an axis across it, so it shows in C_uu, while the
+/// original ridge's own flattening shows in C_vv and is not counted. Patches are connected
+/// through shared nodes; extents are those of their nodes. `curvature` arrays hold
+/// (C_uu, C_uv, C_vv) per triangle of `mesh`, `area` its material areas.
+pub fn new_ridges(mesh: &crate::mesh::Mesh, area: &[f64], before: &[[f64; 3]], after: &[[f64; 3]], reference_curvature: f64) -> NewRidges {
+    let threshold = 0.5 * reference_curvature.abs();
+    let material = &mesh.material;
+    let centroid = |t: usize| -> [f64; 2] {
+        let tri = mesh.triangles[t];
+        let c = |k: usize| (material[tri[0]][k] + material[tri[1]][k] + material[tri[2]][k]) / 3.0;
+        [c(0), c(1)]
+    };
+    let in_core = |p: [f64; 2]| (p[0].abs() - 0.5).hypot(p[1]) < VERTEX_CORE_RADIUS;
+    let change: Vec<f64> = before.iter().zip(after).map(|(b, a)| (a[0] - b[0]).abs()).collect();
+    let selected: Vec<usize> =
+        (0..mesh.triangles.len()).filter(|&t| change[t] >= threshold && change[t].is_finite() && !in_core(centroid(t))).collect();
+    // Union–find over nodes: triangles that share a node fall into one patch.
+    let mut parent: Vec<usize> = (0..material.len()).collect();
+    fn root(parent: &mut [usize], mut a: usize) -> usize {
+        while parent[a] != a {
+            parent[a] = parent[parent[a]];
+            a = parent[a];
+        }
+        a
+    }
+    for &t in &selected {
+        let [a, b, c] = mesh.triangles[t];
+        let ra = root(&mut parent, a);
+        for n in [b, c] {
+            let rn = root(&mut parent, n);
+            if rn != ra {
+                parent[rn] = ra;
+            }
+        }
+    }
+    // Patches in order of their first triangle (deterministic), then sorted by strength.
+    let mut patch_of_root: Vec<Option<usize>> = vec![None; material.len()];
+    let mut patches: Vec<Vec<usize>> = Vec::new();
+    for &t in &selected {
+        let r = root(&mut parent, mesh.triangles[t][0]);
+        let k = *patch_of_root[r].get_or_insert_with(|| {
+            patches.push(Vec::new());
+            patches.len() - 1
+        });
+        patches[k].push(t);
+    }
+    let mut ridges: Vec<NewRidge> = patches
+        .iter()
+        .map(|tris| {
+            let (mut a_sum, mut cu, mut cv, mut peak) = (0.0, 0.0, 0.0, 0.0f64);
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for &t in tris {
+                let c = centroid(t);
+                a_sum += area[t];
+                cu += area[t] * c[0];
+                cv += area[t] * c[1];
+                peak = peak.max(change[t]);
+                for &n in &mesh.triangles[t] {
+                    for k in 0..2 {
+                        lo[k] = lo[k].min(material[n][k]);
+                        hi[k] = hi[k].max(material[n][k]);
+                    }
+                }
+            }
+            let centre = [cu / a_sum, cv / a_sum];
+            let s = centre[0] + 0.5;
+            NewRidge {
+                centre,
+                position: s.min(1.0 - s),
+                length: hi[1] - lo[1],
+                extent_along: hi[0] - lo[0],
+                peak_curvature: peak,
+                area: a_sum,
+                triangles: tris.len(),
+            }
+        })
+        .collect();
+    ridges.sort_by(|a, b| b.peak_curvature.total_cmp(&a.peak_curvature).then(a.centre[0].total_cmp(&b.centre[0])));
+    NewRidges { reference_curvature: reference_curvature.abs(), threshold_curvature: threshold, count: ridges.len(), ridges }
+}

@@ -22,6 +22,12 @@ fn the_ridge_buckles_like_the_paper_says() {
     // The new ridge between 0.3 and 0.5 of the ridge length from a vertex (paper ≈ 2/5).
     let pos = get(&["buckle_position"]);
     assert!((0.3..=0.5).contains(&pos), "buckle position {pos}");
+    // One new ridge across the original one, about a ridge width long (paper §4.2 at this λ;
+    // the coarse mesh resolves the resting width to ~0.2 X, the default mesh to 0.35 X).
+    let nr = &j["new_ridges"];
+    assert_eq!(nr["count"].as_u64(), Some(1), "new ridges {nr}");
+    let length = nr["ridges"][0]["length"].as_f64().unwrap() / get(&["rest", "ridge_width"]);
+    assert!((0.5..=2.5).contains(&length), "new ridge {length} ridge widths long");
     // The threshold is refined to the requested precision and is a certified stable state whose
     // lowest eigenvalue has fallen towards zero.
     assert!(get(&["threshold", "load_precision"]) <= 1.001e-3);

@@ -110,3 +110,69 @@ fn near_midpoint_averages_the_segments_beside_the_midpoint_pair() {
     let (e, _) = ridge_line(vec![0.2, 0.5, 0.8], vec![0.0; 3], vec![1.0; 3], vec![0.0; 3]).near_midpoint();
     assert!(e.is_nan());
 }
+
+/// A structured triangulation of the square |u|, |v| ≤ ½ with n × n cells, each cut along a
+/// diagonal, and the per-triangle material areas.
+fn square_grid(n: usize) -> (ridgesim::mesh::Mesh, Vec<f64>) {
+    let node = |i: usize, j: usize| i * (n + 1) + j;
+    let material: Vec<[f64; 2]> =
+        (0..=n).flat_map(|i| (0..=n).map(move |j| [i as f64 / n as f64 - 0.5, j as f64 / n as f64 - 0.5])).collect();
+    let mut triangles = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            triangles.push([node(i, j), node(i + 1, j), node(i + 1, j + 1)]);
+            triangles.push([node(i, j), node(i + 1, j + 1), node(i, j + 1)]);
+        }
+    }
+    let area = vec![0.5 / (n * n) as f64; triangles.len()];
+    (ridgesim::mesh::Mesh { material, triangles }, area)
+}
+
+/// Per-triangle curvature (C_uu, C_uv, C_vv) from a function of the centroid.
+fn curvature_field(mesh: &ridgesim::mesh::Mesh, f: impl Fn(f64, f64) -> [f64; 3]) -> Vec<[f64; 3]> {
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let c = |k: usize| t.iter().map(|&n| mesh.material[n][k]).sum::<f64>() / 3.0;
+            f(c(0), c(1))
+        })
+        .collect()
+}
+
+#[test]
+fn new_ridges_are_the_patches_where_the_longitudinal_curvature_changed() {
+    let (mesh, area) = square_grid(100);
+    // Before: a ridge along v = 0 (large C_vv) and a smooth C_uu everywhere.
+    let before = curvature_field(&mesh, |u, v| [0.3 * u, 0.0, -10.0 * (-(v * v) / 0.002).exp()]);
+    // After: two bands of C_uu across the ridge at u = −0.2 (|v| < 0.1) and u = 0.3 (|v| < 0.05,
+    // weaker), the ridge flattened (C_vv halved: not a new ridge), and a spike in the core of
+    // vertex B (left out).
+    let after = curvature_field(&mesh, |u, v| {
+        let mut c = 0.3 * u;
+        if (u + 0.2).abs() < 0.02 && v.abs() < 0.1 {
+            c += 8.0;
+        }
+        if (u - 0.3).abs() < 0.015 && v.abs() < 0.05 {
+            c -= 6.0;
+        }
+        if (u - 0.5).hypot(v) < 0.03 {
+            c += 50.0;
+        }
+        [c, 0.0, -5.0 * (-(v * v) / 0.002).exp()]
+    });
+    let found = ridgesim::observe::new_ridges(&mesh, &area, &before, &after, -10.0);
+    assert_eq!(found.threshold_curvature, 5.0);
+    assert_eq!(found.count, 2, "{found:?}");
+    let (a, b) = (&found.ridges[0], &found.ridges[1]);
+    // The strongest first; positions from the nearer vertex; lengths across the ridge from the
+    // nodes of the patch (the band's centroids span |v| < 0.1, its nodes one cell more).
+    assert_eq!((a.peak_curvature, b.peak_curvature), (8.0, 6.0));
+    assert!((a.position - 0.3).abs() < 0.01 && (b.position - 0.2).abs() < 0.01, "{a:?} {b:?}");
+    assert!((a.length - 0.2).abs() <= 0.021 && (b.length - 0.1).abs() <= 0.021, "{} {}", a.length, b.length);
+    assert!(a.extent_along < 0.06 && b.extent_along < 0.05);
+    assert!((a.area - 0.04 * 0.2).abs() < 0.25 * 0.008, "area {}", a.area);
+    // Nothing changed: no new ridge.
+    assert_eq!(ridgesim::observe::new_ridges(&mesh, &area, &before, &before, -10.0).count, 0);
+    // Below half the reference curvature a band is not a new ridge.
+    assert_eq!(ridgesim::observe::new_ridges(&mesh, &area, &before, &after, -20.0).count, 0);
+}

@@ -346,6 +346,22 @@ fn print_buckle(s: &BuckleSummary, out: &std::path::Path) {
             th.ridge_strain_mid,
             num(s.buckle_position, 3)
         );
+        if let Some(n) = &s.new_ridges {
+            let width = s.rest.ridge_width.unwrap_or(f64::NAN);
+            let each: Vec<String> = n
+                .ridges
+                .iter()
+                .take(4)
+                .map(|r| format!("at {:.3}, {:.3} long ({:.2} ridge widths)", r.position, r.length, r.length / width))
+                .collect();
+            println!(
+                "  new ridges: {} (|ΔC_uu| ≥ {:.3}){}{}",
+                n.count,
+                n.threshold_curvature,
+                if each.is_empty() { String::new() } else { format!(": {}", each.join("; ")) },
+                if n.count > 4 { " …" } else { "" }
+            );
+        }
     }
     if let Some(w) = s.work {
         println!("  work to the threshold E_c − E₀ = {w:.6}");

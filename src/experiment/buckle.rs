@@ -7,7 +7,7 @@ use crate::analysis::{QuadraticFit, quadratic_fit, quadratic_fit_fixed_e0};
 use crate::config::{Ridge, RidgeConfig};
 use crate::energy::Energies;
 use crate::load::{Checkpoint, LoadPath, LoadRun, LoadSettings, LoadStep};
-use crate::observe::{RidgeProfile, ridge_profile};
+use crate::observe::{NewRidges, RidgeProfile, new_ridges, ridge_profile};
 use crate::solve::SolveSettings;
 use serde::{Deserialize, Serialize};
 
@@ -124,6 +124,10 @@ pub struct BuckleSummary {
     /// Where the new ridge's longitudinal curvature peaks, as a fraction of the ridge length from
     /// the nearer vertex.
     pub buckle_position: Option<f64>,
+    /// The new ridges of the first buckled state (docs/model.md §7): patches where C_uu changed
+    /// from the threshold by at least half the resting ridge's midpoint |C_⊥|.
+    #[serde(default)]
+    pub new_ridges: Option<NewRidges>,
     /// Γ of the free fit E = E₀ + ½Γ(Δ−Δ₀)² over the pre-buckled path.
     pub gamma: Option<f64>,
     /// Δ₀ of the free fit.
@@ -243,6 +247,7 @@ pub fn buckle_resumable(
         buckled_state: None,
         energy_ratio: None,
         buckle_position: None,
+        new_ridges: None,
         gamma: None,
         delta0: None,
         fit_e0: None,
@@ -278,6 +283,13 @@ pub fn buckle_resumable(
         summary.energy_ratio = if summary.shell { None } else { finite(e_c / e_rest) };
         summary.work = finite(e_c - e_rest);
         summary.buckle_position = finite(bk_profile.buckle_position());
+        let (_, rest_mid_curvature) = states[0].profile.near_midpoint();
+        if rest_mid_curvature.is_finite() && rest_mid_curvature > 0.0 {
+            let (before, after) = (ridge.model.triangle_fields(&th.q).curvature, ridge.model.triangle_fields(&bk.q).curvature);
+            let sheet = ridge.model.sheet();
+            let area: Vec<f64> = sheet.stretch.iter().map(|s| s.area).collect();
+            summary.new_ridges = Some(new_ridges(&sheet.mesh, &area, &before, &after, rest_mid_curvature));
+        }
         // E(Δ) over the rest state and the pre-buckled path up to the threshold.
         let pre: Vec<&LoadStep> = std::iter::once(&path.rest).chain(path.steps[..=ti].iter().filter(|s| !s.buckled)).collect();
         let (d, e): (Vec<f64>, Vec<f64>) = pre.iter().map(|s| (s.delta, s.energies.elastic())).unzip();

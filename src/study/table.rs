@@ -58,6 +58,12 @@ pub struct BuckleHeadline {
     pub delta0: Option<f64>,
     /// Where the new ridge forms (fraction of the length from the nearer vertex).
     pub buckle_position: Option<f64>,
+    /// Number of new ridges in the first buckled state (docs/model.md §7).
+    #[serde(default)]
+    pub new_ridges: Option<usize>,
+    /// Length across the original ridge of the strongest new ridge, X.
+    #[serde(default)]
+    pub new_ridge_length: Option<f64>,
     /// Load steps.
     pub steps: usize,
 }
@@ -181,6 +187,8 @@ pub fn headline(protocol: &Protocol, hash: &str, summary: serde_json::Value) -> 
                 gamma: s.gamma,
                 delta0: s.delta0,
                 buckle_position: s.buckle_position,
+                new_ridges: s.new_ridges.as_ref().map(|n| n.count),
+                new_ridge_length: s.new_ridges.as_ref().and_then(|n| n.ridges.first()).map(|r| r.length),
                 steps: s.steps,
             };
             (Headline::Buckle(h), ok(s.buckled), s.seconds)
@@ -316,6 +324,8 @@ impl Table {
                 "gamma",
                 "delta0",
                 "buckle_position",
+                "new_ridges",
+                "new_ridge_length",
                 "steps",
             ]
             .map(String::from)
@@ -351,6 +361,8 @@ impl Table {
                     opt(h.gamma),
                     opt(h.delta0),
                     opt(h.buckle_position),
+                    h.new_ridges.map_or(String::new(), |n| n.to_string()),
+                    opt(h.new_ridge_length),
                     h.steps.to_string(),
                 ],
                 Some(Headline::Modes(h)) => [h.load.to_string(), h.delta.to_string(), h.stable.to_string(), h.converged.to_string()]
