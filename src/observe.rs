@@ -269,6 +269,10 @@ pub fn sag(ridge: &Ridge, x: &[Vec3]) -> f64 {
 /// before and after buckling; the same 0.05 the buckle position uses on the ridge line).
 pub const VERTEX_CORE_RADIUS: f64 = 0.05;
 
+/// A patch whose peak |ΔC_uu| is below this fraction of the strongest patch's is not counted as
+/// a new ridge (it is a ripple beside one; `NewRidges::weak_patches` counts them).
+pub const WEAK_PATCH_FRACTION: f64 = 0.5;
+
 /// One new ridge of a buckled state (docs/model.md §7): a connected patch of triangles (sharing
 /// at least a node) where the longitudinal curvature changed by at least the search threshold.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -297,15 +301,20 @@ pub struct NewRidges {
     pub reference_curvature: f64,
     /// |ΔC_uu| a triangle needs to belong to a new ridge: half the reference, 1/X.
     pub threshold_curvature: f64,
-    /// Number of patches.
+    /// Number of new ridges.
     pub count: usize,
-    /// The patches, the strongest first.
+    /// Patches above the threshold left out because their peak is below
+    /// [`WEAK_PATCH_FRACTION`] of the strongest patch's.
+    #[serde(default)]
+    pub weak_patches: usize,
+    /// The new ridges, the strongest first.
     pub ridges: Vec<NewRidge>,
 }
 
 /// New ridges (docs/model.md §7): the connected patches of triangles, outside the vertex cores,
 /// whose longitudinal curvature C_uu changed between `before` (the threshold) and `after` (the
-/// first buckled state) by at least ½·`reference_curvature` in magnitude. A new ridge crossing
+/// first buckled state) by at least ½·`reference_curvature` in magnitude, and whose peak change
+/// is at least [`WEAK_PATCH_FRACTION`] of the strongest patch's. A new ridge crossing
 /// the original one folds the sheet about an axis across it, so it shows in C_uu, while the
 /// original ridge's own flattening shows in C_vv and is not counted. Patches are connected
 /// through shared nodes; extents are those of their nodes. `curvature` arrays hold
@@ -384,5 +393,15 @@ pub fn new_ridges(mesh: &crate::mesh::Mesh, area: &[f64], before: &[[f64; 3]], a
         })
         .collect();
     ridges.sort_by(|a, b| b.peak_curvature.total_cmp(&a.peak_curvature).then(a.centre[0].total_cmp(&b.centre[0])));
-    NewRidges { reference_curvature: reference_curvature.abs(), threshold_curvature: threshold, count: ridges.len(), ridges }
+    // Weak patches (a fraction of the strongest fold) are ripples around the new ridges, not ridges.
+    let strongest = ridges.first().map_or(0.0, |r| r.peak_curvature);
+    let patches = ridges.len();
+    ridges.retain(|r| r.peak_curvature >= WEAK_PATCH_FRACTION * strongest);
+    NewRidges {
+        reference_curvature: reference_curvature.abs(),
+        threshold_curvature: threshold,
+        count: ridges.len(),
+        weak_patches: patches - ridges.len(),
+        ridges,
+    }
 }

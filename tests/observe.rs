@@ -171,6 +171,22 @@ fn new_ridges_are_the_patches_where_the_longitudinal_curvature_changed() {
     assert!((a.length - 0.2).abs() <= 0.021 && (b.length - 0.1).abs() <= 0.021, "{} {}", a.length, b.length);
     assert!(a.extent_along < 0.06 && b.extent_along < 0.05);
     assert!((a.area - 0.04 * 0.2).abs() < 0.25 * 0.008, "area {}", a.area);
+    assert_eq!(found.weak_patches, 0);
+    // A patch above the threshold but below half the strongest one's peak is a ripple, not a
+    // new ridge.
+    let rippled = curvature_field(&mesh, |u, v| {
+        let mut c = 0.3 * u;
+        if (u + 0.2).abs() < 0.02 && v.abs() < 0.1 {
+            c += 16.0;
+        }
+        if (u - 0.3).abs() < 0.015 && v.abs() < 0.05 {
+            c -= 6.0;
+        }
+        [c, 0.0, 0.0]
+    });
+    let found = ridgesim::observe::new_ridges(&mesh, &area, &before, &rippled, -10.0);
+    assert_eq!((found.count, found.weak_patches), (1, 1), "{found:?}");
+    assert_eq!(found.ridges[0].peak_curvature, 16.0);
     // Nothing changed: no new ridge.
     assert_eq!(ridgesim::observe::new_ridges(&mesh, &area, &before, &before, -10.0).count, 0);
     // Below half the reference curvature a band is not a new ridge.
