@@ -466,6 +466,46 @@ pub fn claims(data: &Data) -> Vec<Claim> {
                 format!("{v:.3} (range {lo:.3} … {hi:.3})")
             }),
     );
+    // The new ridges of the first buckled state (docs/model.md §7; paper §4.2: one about a ridge
+    // width long for thick sheets, several small ones at λ ≈ 2e-4).
+    let with_ridges: Vec<(&BuckleCase, &crate::observe::NewRidges)> =
+        outward.iter().filter_map(|c| Some((*c, c.summary.new_ridges.as_ref()?))).collect();
+    let thickest = with_ridges.iter().max_by(|a, b| a.0.lambda().total_cmp(&b.0.lambda()));
+    let length_in_widths =
+        |c: &BuckleCase, n: &crate::observe::NewRidges| -> Option<f64> { Some(n.ridges.first()?.length / c.summary.rest.ridge_width?) };
+    let claim = Claim::new(
+        "new_ridge_thick",
+        "thickest sheet: one new ridge, its length across the ridge in resting ridge widths",
+        "one, about a ridge width long",
+        "count 1, length [0.5, 2]",
+        "thickness",
+    );
+    out.push(match thickest.and_then(|(c, n)| Some((c, n, length_in_widths(c, n)?))) {
+        Some((c, n, l)) => claim.measured(
+            l,
+            Some(1.0),
+            format!("{} new ridge(s), the strongest {l:.2} ridge widths long, at λ = {:.2e}", n.count, c.lambda()),
+            Some(n.count == 1 && (0.5..=2.0).contains(&l)),
+        ),
+        None => claim,
+    });
+    // The λ nearest 2e-4, if one is within a factor 2 of it.
+    let off = |c: &BuckleCase| (c.lambda() / 2e-4).ln().abs();
+    let near = with_ridges.iter().filter(|(c, _)| off(c) <= 2f64.ln()).min_by(|a, b| off(a.0).total_cmp(&off(b.0)));
+    let claim = Claim::new("new_ridges_thin", "λ ≈ 2e-4: number of new ridges", "several small ones", "≥ 2", "thickness");
+    out.push(match near {
+        Some((c, n)) => {
+            let lengths: Vec<String> =
+                n.ridges.iter().filter_map(|r| Some(format!("{:.2}", r.length / c.summary.rest.ridge_width?))).collect();
+            claim.measured(
+                n.count as f64,
+                None,
+                format!("{} at λ = {:.2e} (lengths {} ridge widths)", n.count, c.lambda(), lengths.join(", ")),
+                Some(n.count >= 2),
+            )
+        }
+        None => claim,
+    });
     let pairs: Vec<(f64, f64, f64)> = long
         .iter()
         .filter_map(|l| {
