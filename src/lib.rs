@@ -1,4 +1,6 @@
 #![warn(missing_docs)]
+// `!(x > 0.0)` is how validation rejects NaN along with the out-of-range values: intended.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 //! ridgesim: stretching ridges in thin elastic sheets, their response to load and their buckling
 //! (DiDonna, *Scaling of the buckling transition of ridges in thin sheets*). The model — units
 //! X = 1, κ = 1, Yh = 1/λ², geometry, mesh, energies, loading, observables — is described in the

@@ -123,6 +123,8 @@ pub fn mirror_images(points: &[Vec3], geometry: &RidgeGeometry) -> Vec<Vec<Vec3>
 
 /// A viridis-like colour map: t in [0, 1] → RGB in [0, 1].
 pub fn viridis(t: f64) -> [f64; 3] {
+    // RGB stops of the colour map; 0.318 is a colour, not 1/π.
+    #[allow(clippy::approx_constant)]
     const STOPS: [[f64; 3]; 9] = [
         [0.267, 0.005, 0.329],
         [0.283, 0.141, 0.458],

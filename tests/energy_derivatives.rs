@@ -132,7 +132,7 @@ fn shell_reference_derivatives_and_zero_rest_energy() {
     let mut model = ridge_model(1e-2, 90.0, Flanks::Short, 1);
     let q_ref = perturbed(&model, 5e-3, 5);
     let x_ref = model.sheet().positions(&q_ref);
-    model.reference = Some(Reference::from_configuration(&model.sheet(), &x_ref));
+    model.reference = Some(Reference::from_configuration(model.sheet(), &x_ref));
     let e = model.energies(&q_ref);
     assert!(e.total.abs() < 1e-20, "reference state has energy {e:?}");
     let mut g = vec![0.0; model.n_dofs()];
