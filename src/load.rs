@@ -94,6 +94,16 @@ pub struct LoadStep {
     pub stable: bool,
     /// Mean ridge-line strain over the middle half of the ridge.
     pub ridge_strain: f64,
+    /// |C_⊥| near the ridge midpoint ([`RidgeProfile::near_midpoint`]), 1/X.
+    #[serde(default)]
+    pub midpoint_curvature: f64,
+    /// Peak ridge-line |ε_ss|/(h C_⊥) ([`RidgeProfile::max_ratio`]).
+    #[serde(default)]
+    pub max_ratio: f64,
+    /// Far-flank displacement along each flank's sharp-fold normal, outward positive, (C+ side,
+    /// C− side), X ([`crate::observe::RidgeObservables::flank_displacement`]).
+    #[serde(default)]
+    pub flank_displacement: [f64; 2],
     /// Past buckling: the ridge-line strain collapsed (docs/model.md §6) at this step or on the way.
     pub buckled: bool,
     /// Newton iterations of this equilibrium's solve.
@@ -344,6 +354,7 @@ impl LoadRun<'_> {
 
     fn observe(&mut self, load: f64, m: Minimized) -> Result<LoadStep, LoadError> {
         let profile = ridge_profile(self.ridge, &m.q);
+        let flank = crate::observe::ridge_observables(self.ridge, &self.ridge.model.sheet().positions(&m.q)).flank_displacement;
         let t_eigen = std::time::Instant::now();
         let eigenvalues = if self.load.modes > 0 {
             let settings = crate::modes::ModeSettings { count: self.load.modes, threads: self.solve.threads, ..Default::default() };
@@ -368,6 +379,9 @@ impl LoadRun<'_> {
             lowest_eigenvalue: lowest,
             stable: m.stable,
             ridge_strain: mid_ridge_strain(&profile),
+            midpoint_curvature: profile.near_midpoint().1,
+            max_ratio: profile.max_ratio(),
+            flank_displacement: flank,
             buckled: false,
             iterations: m.iterations,
             eigenvalues,
@@ -752,6 +766,9 @@ mod tests {
             lowest_eigenvalue: None,
             stable: true,
             ridge_strain: strain,
+            midpoint_curvature: 0.0,
+            max_ratio: 0.0,
+            flank_displacement: [0.0; 2],
             buckled: false,
             iterations: 0,
             eigenvalues: Vec::new(),

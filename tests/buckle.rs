@@ -37,6 +37,16 @@ fn the_ridge_buckles_like_the_paper_says() {
     let th_eig = get(&["threshold", "lowest_eigenvalue"]);
     assert!(th_eig > 0.0 && th_eig < 0.2 * rest_eig, "lowest eigenvalue {th_eig} vs {rest_eig} at rest");
     assert!(rows.iter().filter(|r| r[8] == "false").all(|r| r[6] == "true"), "pre-buckled states are certified");
+    // Per-step observables: on the outward branch both far flanks sit outward, symmetrically;
+    // the mid-ridge |C_⊥| falls under load (paper: to about half its resting value at threshold).
+    let header: Vec<&str> = path.lines().next().unwrap().split(',').collect();
+    let at = |row: &Vec<&str>, name: &str| -> f64 { row[header.iter().position(|h| *h == name).unwrap()].parse().unwrap() };
+    let (plus, minus) = (at(&rows[0], "flank_displacement_plus"), at(&rows[0], "flank_displacement_minus"));
+    assert!(plus > 0.0 && (plus - minus).abs() < 1e-6 * plus, "resting flank displacement {plus}, {minus}");
+    let threshold_row = rows.iter().filter(|r| r[8] == "false").max_by(|a, b| at(a, "load_cp").total_cmp(&at(b, "load_cp"))).unwrap();
+    let softening = at(threshold_row, "midpoint_curvature") / at(&rows[0], "midpoint_curvature");
+    assert!((0.2..0.8).contains(&softening), "mid-ridge C_⊥ at threshold / at rest = {softening}");
+    assert!((at(threshold_row, "max_ratio") - get(&["threshold", "max_ratio"])).abs() < 1e-12);
     // Δ_c positive and of the paper's order (Δ ~ λ^{2/3}); the quadratic fit exists.
     let dc = get(&["threshold", "delta"]);
     assert!(dc > 0.0 && dc < 0.025);

@@ -341,7 +341,7 @@ pub fn make_shell(ridge: &mut Ridge, relaxation: &crate::solve::relax::Relaxatio
 /// eig_1..eig_K of recorded eigenvalues.
 pub fn path_csv(path: &LoadPath, modes: usize) -> String {
     let mut csv = String::from(
-        "load_cp,delta,energy_bending,energy_stretching,energy_potential,lowest_eigenvalue,stable,ridge_strain_mid,buckled,iterations,solve_seconds,eigen_seconds",
+        "load_cp,delta,energy_bending,energy_stretching,energy_potential,lowest_eigenvalue,stable,ridge_strain_mid,buckled,iterations,solve_seconds,eigen_seconds,midpoint_curvature,max_ratio,flank_displacement_plus,flank_displacement_minus",
     );
     for j in 1..=modes {
         csv += &format!(",eig_{j}");
@@ -350,7 +350,7 @@ pub fn path_csv(path: &LoadPath, modes: usize) -> String {
     for s in std::iter::once(&path.rest).chain(&path.steps) {
         let eig: String = (0..modes).map(|j| s.eigenvalues.get(j).map_or(",".to_string(), |v| format!(",{v:e}"))).collect();
         csv += &format!(
-            "{:e},{:e},{},{},{},{},{},{},{},{},{:.3},{:.3}{eig}\n",
+            "{:e},{:e},{},{},{},{},{},{},{},{},{:.3},{:.3},{},{},{},{}{eig}\n",
             s.load,
             s.delta,
             s.energies.bending,
@@ -362,7 +362,11 @@ pub fn path_csv(path: &LoadPath, modes: usize) -> String {
             s.buckled,
             s.iterations,
             s.solve_seconds,
-            s.eigen_seconds
+            s.eigen_seconds,
+            s.midpoint_curvature,
+            s.max_ratio,
+            s.flank_displacement[0],
+            s.flank_displacement[1]
         );
     }
     csv

@@ -33,6 +33,10 @@ fn describe(name: &str) -> (Option<&'static str>, Option<&'static str>) {
         "stable" => ("bool", "certified minimum (no negative Hessian eigenvalue)"),
         "ridge_strain_mid" => ("1", "mean ridge-line strain over the middle half of the ridge"),
         "buckled" => ("bool", "past buckling"),
+        "midpoint_curvature" => ("1/X", "|C_⊥| near the ridge midpoint (the two segments beside the midpoint pair)"),
+        "flank_displacement_plus" | "flank_displacement_minus" => {
+            ("X", "mean far-flank (|v| > 0.8c) displacement along the flank's sharp-fold normal, outward positive (C+ / C− side)")
+        }
         "iterations" => ("1", "Newton iterations"),
         "solve_seconds" | "eigen_seconds" | "seconds" => ("s", "wall time"),
         "lambda" => ("1", "thickness aspect ratio λ = sqrt(κ/(Yh))/X"),
