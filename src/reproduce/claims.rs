@@ -330,6 +330,37 @@ pub fn claims(data: &Data) -> Vec<Claim> {
             )
         }),
     );
+    // The profiles at threshold (paper §3.2: identical at equal Δλ^{−2/3}; the thresholds lie at
+    // nearly equal Δ_cλ^{−2/3}): peak |C_⊥|λ^{1/3} on the bisector over λ = 1.25e-4 … 1.25e-3.
+    let at_threshold: Vec<(f64, f64, f64)> = outward
+        .iter()
+        .filter(|c| (1.2e-4..=1.3e-3).contains(&c.lambda()))
+        .filter_map(|c| {
+            let p = c.profile("threshold").ok()?;
+            let peak = p.bisector_curvature.iter().map(|k| k.abs()).fold(f64::NAN, f64::max);
+            Some((c.lambda(), peak * c.lambda().cbrt(), delta_c(c) * c.lambda().powf(-2.0 / 3.0)))
+        })
+        .filter(|t| t.1.is_finite())
+        .collect();
+    let claim = Claim::new(
+        "threshold_profiles",
+        "C_⊥λ^{1/3} profiles at threshold, λ = 1.25e-4 … 1.25e-3: spread of the peaks",
+        "identical profiles",
+        "≤ 0.10",
+        "thickness",
+    );
+    out.push(if at_threshold.len() >= 2 {
+        let peaks: Vec<f64> = at_threshold.iter().map(|t| t.1).collect();
+        let scaled: Vec<f64> = at_threshold.iter().map(|t| t.2).collect();
+        let (lo, hi) = min_max(&peaks).unwrap_or((f64::NAN, f64::NAN));
+        let (dlo, dhi) = min_max(&scaled).unwrap_or((f64::NAN, f64::NAN));
+        let spread = (hi - lo) / mean(&peaks).unwrap_or(f64::NAN);
+        claim.within(Some(spread), None, 0.0, 0.10, |v| {
+            format!("{:.1}% over {} λ (peaks {lo:.3} … {hi:.3}; Δ_cλ^{{−2/3}} = {dlo:.3} … {dhi:.3})", 100.0 * v, at_threshold.len())
+        })
+    } else {
+        claim
+    });
     let dc: Vec<(f64, f64)> = outward.iter().map(|c| (c.lambda(), delta_c(c))).collect();
     out.push(
         Claim::new("delta_c_exponent", "threshold displacement Δ_c ∝ λ^b", "b = 2/3 (the collapse's Δλ^{−2/3})", "±0.05", "thickness")
