@@ -132,8 +132,10 @@ fn axes(scale: Scale) -> Axes {
         Scale::Full => Axes {
             resting: "{ from = 1.25e-3, to = 1.77e-5, count = 8 }",
             resting_resolution: "",
-            thickness: "[1.25e-3, 8.8e-4, 5e-4, 2.5e-4, 1.25e-4, 4e-5, 1.77e-5]",
-            sharp: "[1.25e-3, 8.8e-4, 5e-4, 2.5e-4, 1.25e-4, 7e-5]",
+            // Seven λ from 1.25e-3 to 1.25e-4 for the threshold profiles (issue 11 item 3), on
+            // to the paper's thinnest sheet; the sharp branch at the same thin end.
+            thickness: "[1.25e-3, 8.8e-4, 5e-4, 3.5e-4, 2.5e-4, 1.77e-4, 1.25e-4, 4e-5, 1.77e-5]",
+            sharp: "[1.25e-3, 8.8e-4, 5e-4, 2.5e-4, 1.25e-4, 7e-5, 4e-5, 1.77e-5]",
             sharp_resolution: "",
             thickness_resolution: "",
             angles_lambda: "[1.25e-3, 5.6e-4, 2.5e-4, 1.25e-4]",
