@@ -309,6 +309,10 @@ pub struct NewRidges {
     pub weak_patches: usize,
     /// The new ridges, the strongest first.
     pub ridges: Vec<NewRidge>,
+    /// Per triangle: k ≥ 1 for the k-th new ridge of `ridges`, 0 elsewhere (weak patches too);
+    /// written into the buckled state's .vtu, not into the summary.
+    #[serde(skip)]
+    pub labels: Vec<u32>,
 }
 
 /// New ridges (docs/model.md §7): the connected patches of triangles, outside the vertex cores,
@@ -361,9 +365,10 @@ pub fn new_ridges(mesh: &crate::mesh::Mesh, area: &[f64], before: &[[f64; 3]], a
         });
         patches[k].push(t);
     }
-    let mut ridges: Vec<NewRidge> = patches
+    let mut ridges: Vec<(NewRidge, usize)> = patches
         .iter()
-        .map(|tris| {
+        .enumerate()
+        .map(|(k, tris)| {
             let (mut a_sum, mut cu, mut cv, mut peak) = (0.0, 0.0, 0.0, 0.0f64);
             let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
             for &t in tris {
@@ -381,7 +386,7 @@ pub fn new_ridges(mesh: &crate::mesh::Mesh, area: &[f64], before: &[[f64; 3]], a
             }
             let centre = [cu / a_sum, cv / a_sum];
             let s = centre[0] + 0.5;
-            NewRidge {
+            let ridge = NewRidge {
                 centre,
                 position: s.min(1.0 - s),
                 length: hi[1] - lo[1],
@@ -389,19 +394,27 @@ pub fn new_ridges(mesh: &crate::mesh::Mesh, area: &[f64], before: &[[f64; 3]], a
                 peak_curvature: peak,
                 area: a_sum,
                 triangles: tris.len(),
-            }
+            };
+            (ridge, k)
         })
         .collect();
-    ridges.sort_by(|a, b| b.peak_curvature.total_cmp(&a.peak_curvature).then(a.centre[0].total_cmp(&b.centre[0])));
+    ridges.sort_by(|(a, _), (b, _)| b.peak_curvature.total_cmp(&a.peak_curvature).then(a.centre[0].total_cmp(&b.centre[0])));
     // Weak patches (a fraction of the strongest fold) are ripples around the new ridges, not ridges.
-    let strongest = ridges.first().map_or(0.0, |r| r.peak_curvature);
-    let patches = ridges.len();
-    ridges.retain(|r| r.peak_curvature >= WEAK_PATCH_FRACTION * strongest);
+    let strongest = ridges.first().map_or(0.0, |r| r.0.peak_curvature);
+    let all = ridges.len();
+    ridges.retain(|(r, _)| r.peak_curvature >= WEAK_PATCH_FRACTION * strongest);
+    let mut labels = vec![0u32; mesh.triangles.len()];
+    for (rank, (_, k)) in ridges.iter().enumerate() {
+        for &t in &patches[*k] {
+            labels[t] = rank as u32 + 1;
+        }
+    }
     NewRidges {
         reference_curvature: reference_curvature.abs(),
         threshold_curvature: threshold,
         count: ridges.len(),
-        weak_patches: patches - ridges.len(),
-        ridges,
+        weak_patches: all - ridges.len(),
+        ridges: ridges.into_iter().map(|(r, _)| r).collect(),
+        labels,
     }
 }

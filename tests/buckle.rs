@@ -28,6 +28,12 @@ fn the_ridge_buckles_like_the_paper_says() {
     assert_eq!(nr["count"].as_u64(), Some(1), "new ridges {nr}");
     let length = nr["ridges"][0]["length"].as_f64().unwrap() / get(&["rest", "ridge_width"]);
     assert!((0.5..=2.5).contains(&length), "new ridge {length} ridge widths long");
+    // buckled.vtu carries the change of C_uu and the new ridge's triangles, for ParaView.
+    let vtu = ridgesim::io::vtu::read_vtu(&out.join("buckled.vtu")).unwrap();
+    let labels = &vtu.cell_array("new_ridge").expect("new_ridge cell field").values;
+    let tris = nr["ridges"][0]["triangles"].as_u64().unwrap() as usize;
+    assert_eq!(labels.iter().filter(|&&l| l == 1.0).count(), tris);
+    assert!(vtu.cell_array("curvature_uu_change").is_some_and(|a| a.values.len() == vtu.triangles.len()));
     // The threshold is refined to the requested precision and is a certified stable state whose
     // lowest eigenvalue has fallen towards zero.
     assert!(get(&["threshold", "load_precision"]) <= 1.001e-3);

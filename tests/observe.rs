@@ -172,6 +172,12 @@ fn new_ridges_are_the_patches_where_the_longitudinal_curvature_changed() {
     assert!(a.extent_along < 0.06 && b.extent_along < 0.05);
     assert!((a.area - 0.04 * 0.2).abs() < 0.25 * 0.008, "area {}", a.area);
     assert_eq!(found.weak_patches, 0);
+    // Labels: each ridge's triangles carry its 1-based rank, every other triangle 0.
+    assert_eq!(found.labels.len(), mesh.triangles.len());
+    for (k, r) in found.ridges.iter().enumerate() {
+        assert_eq!(found.labels.iter().filter(|&&l| l as usize == k + 1).count(), r.triangles);
+    }
+    assert_eq!(found.labels.iter().filter(|&&l| l == 0).count(), mesh.triangles.len() - a.triangles - b.triangles);
     // A patch above the threshold but below half the strongest one's peak is a ripple, not a
     // new ridge.
     let rippled = curvature_field(&mesh, |u, v| {

@@ -285,7 +285,7 @@ fn write_states(a: &BuckleArgs, set: &mut crate::io::ResultSet, ridge: &mut crat
     let meta = serde_json::json!({ "ridgesim_version": crate::VERSION, "config": b.summary.config, "load": b.summary.load_settings });
     for s in &b.states {
         set_load(ridge, s.step.load);
-        a.output.write_vtu(set, &format!("{}.vtu", s.name), &crate::io::state::state_vtu(ridge, &s.step.q, &meta))?;
+        a.output.write_vtu(set, &format!("{}.vtu", s.name), &s.vtu(ridge, &meta))?;
         let context = serde_json::json!({ "config": b.summary.config, "state": s.name, "load_cp": s.step.load, "delta": s.step.delta });
         set.write_csv(&format!("profile_{}.csv", s.name), &s.profile.ridge_csv(), &context)?;
         set.write_csv(&format!("bisector_{}.csv", s.name), &s.profile.bisector_csv(), &context)?;

@@ -165,6 +165,19 @@ pub struct NamedState {
     pub step: LoadStep,
     /// Its profiles.
     pub profile: RidgeProfile,
+    /// Cell fields of this state beyond the standard ones of [`crate::io::state::state_vtu`]
+    /// (the buckled state: `curvature_uu_change` from the threshold and the `new_ridge` labels).
+    pub cells: Vec<crate::io::vtu::DataArray>,
+}
+
+impl NamedState {
+    /// The state as a .vtu mesh: the standard point and cell fields plus [`NamedState::cells`].
+    /// `ridge` must be at this state's load.
+    pub fn vtu(&self, ridge: &Ridge, meta: &impl Serialize) -> crate::io::vtu::VtuMesh {
+        let mut vtu = crate::io::state::state_vtu(ridge, &self.step.q, meta);
+        vtu.cell_data.extend(self.cells.iter().cloned());
+        vtu
+    }
 }
 
 pub use crate::load::set_load;
@@ -225,7 +238,7 @@ pub fn buckle_resumable(
     let config = ridge.config;
     let e_rest = path.rest.energies.elastic();
     let rest_profile = profile_of(ridge, &path.rest);
-    let mut states = vec![NamedState { name: "rest".into(), step: path.rest.clone(), profile: rest_profile }];
+    let mut states = vec![NamedState { name: "rest".into(), step: path.rest.clone(), profile: rest_profile, cells: Vec::new() }];
     let mut summary = BuckleSummary {
         ridgesim_version: crate::VERSION.to_string(),
         config,
@@ -284,11 +297,16 @@ pub fn buckle_resumable(
         summary.work = finite(e_c - e_rest);
         summary.buckle_position = finite(bk_profile.buckle_position());
         let (_, rest_mid_curvature) = states[0].profile.near_midpoint();
+        let mut buckled_cells = Vec::new();
         if rest_mid_curvature.is_finite() && rest_mid_curvature > 0.0 {
             let (before, after) = (ridge.model.triangle_fields(&th.q).curvature, ridge.model.triangle_fields(&bk.q).curvature);
             let sheet = ridge.model.sheet();
             let area: Vec<f64> = sheet.stretch.iter().map(|s| s.area).collect();
-            summary.new_ridges = Some(new_ridges(&sheet.mesh, &area, &before, &after, rest_mid_curvature));
+            let found = new_ridges(&sheet.mesh, &area, &before, &after, rest_mid_curvature);
+            let cell = |name: &str, values: Vec<f64>| crate::io::vtu::DataArray { name: name.into(), components: 1, values };
+            buckled_cells.push(cell("curvature_uu_change", after.iter().zip(&before).map(|(a, b)| a[0] - b[0]).collect()));
+            buckled_cells.push(cell("new_ridge", found.labels.iter().map(|&l| l as f64).collect()));
+            summary.new_ridges = Some(found);
         }
         // E(Δ) over the rest state and the pre-buckled path up to the threshold.
         let pre: Vec<&LoadStep> = std::iter::once(&path.rest).chain(path.steps[..=ti].iter().filter(|s| !s.buckled)).collect();
@@ -299,8 +317,8 @@ pub fn buckle_resumable(
             (summary.gamma, summary.delta0, summary.fit_e0) = (Some(f.gamma), Some(f.delta0), Some(f.e0));
             summary.fit_rms_relative = finite(f.rms / load.energy_scale.unwrap_or(e_rest));
         }
-        states.push(NamedState { name: "threshold".into(), step: th.clone(), profile: th_profile });
-        states.push(NamedState { name: "buckled".into(), step: bk.clone(), profile: bk_profile });
+        states.push(NamedState { name: "threshold".into(), step: th.clone(), profile: th_profile, cells: Vec::new() });
+        states.push(NamedState { name: "buckled".into(), step: bk.clone(), profile: bk_profile, cells: buckled_cells });
         for (k, (s, &target)) in controlled.iter().zip(at_delta).enumerate() {
             let profile = profile_of(ridge, s);
             let name = format!("delta_{k}");
@@ -316,7 +334,7 @@ pub fn buckle_resumable(
                 ridge_width: finite(profile.ridge_width()),
                 files: vec![format!("{name}.vtu"), format!("profile_{name}.csv"), format!("bisector_{name}.csv")],
             });
-            states.push(NamedState { name, step: s.clone(), profile });
+            states.push(NamedState { name, step: s.clone(), profile, cells: Vec::new() });
         }
     }
     summary.seconds = t0.elapsed().as_secs_f64();

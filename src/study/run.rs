@@ -90,7 +90,7 @@ fn buckle_case(config: &CaseConfig, b: &BuckleProtocol, mut ridge: Ridge, dir: &
     let meta = serde_json::json!({ "ridgesim_version": crate::VERSION, "config": run.summary.config, "load": run.summary.load_settings });
     for s in &run.states {
         set_load(&mut ridge, s.step.load);
-        crate::io::state::write_state_vtu(&dir.join(format!("{}.vtu", s.name)), &ridge, &s.step.q, &meta)?;
+        crate::io::vtu::write_vtu(&dir.join(format!("{}.vtu", s.name)), &s.vtu(&ridge, &meta))?;
         write(&dir.join(format!("profile_{}.csv", s.name)), &s.profile.ridge_csv())?;
         write(&dir.join(format!("bisector_{}.csv", s.name)), &s.profile.bisector_csv())?;
     }
