@@ -197,6 +197,20 @@ impl RidgeProfile {
         best.map_or(f64::NAN, |(s, _)| s.min(1.0 - s))
     }
 
+    /// Longitudinal radius of curvature of the ridge line, X: 1/|mean C_ss| over the middle half
+    /// (|s − ½| < ¼), the two midpoint segments left out (paper §4.2: it grows as λ^{−1/3}, about
+    /// 10 X at λ = 1e-3). Infinite for a straight ridge line, NaN without segments.
+    pub fn longitudinal_radius(&self) -> f64 {
+        let c: Vec<f64> = (0..self.s.len())
+            .filter(|&i| (self.s[i] - 0.5).abs() < 0.25 && !self.at_midpoint(i))
+            .map(|i| self.longitudinal_curvature[i])
+            .collect();
+        if c.is_empty() {
+            return f64::NAN;
+        }
+        1.0 / (c.iter().sum::<f64>() / c.len() as f64).abs()
+    }
+
     /// Longitudinal strain and |transverse curvature| near the ridge midpoint: the mean over the
     /// two segments on either side of the midpoint pair (which carry the mesh dimple), i.e.
     /// indices len/2 − 2 and len/2 + 1. NaN for fewer than four segments.

@@ -198,3 +198,31 @@ fn new_ridges_are_the_patches_where_the_longitudinal_curvature_changed() {
     // Below half the reference curvature a band is not a new ridge.
     assert_eq!(ridgesim::observe::new_ridges(&mesh, &area, &before, &after, -20.0).count, 0);
 }
+
+#[test]
+fn longitudinal_radius_is_one_over_the_mean_curvature_of_the_middle_half() {
+    // C_ss = 0.1 over the middle half (radius 10), wild values outside it and on the two
+    // midpoint segments (the dimple), which must not count.
+    let s = midpoints(0.0, 1.0, 40);
+    let mid = s.len() / 2;
+    let c: Vec<f64> = s
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            if i + 1 == mid || i == mid {
+                50.0
+            } else if (x - 0.5).abs() < 0.25 {
+                -0.1
+            } else {
+                7.0
+            }
+        })
+        .collect();
+    let n = s.len();
+    let p = ridge_line(s, vec![0.0; n], vec![-1.0; n], c);
+    assert!((p.longitudinal_radius() - 10.0).abs() < 1e-12, "{}", p.longitudinal_radius());
+    // A straight ridge line has an infinite radius; no segments, none at all.
+    let straight = ridge_line(midpoints(0.0, 1.0, 8), vec![0.0; 8], vec![-1.0; 8], vec![0.0; 8]);
+    assert!(straight.longitudinal_radius().is_infinite());
+    assert!(ridge_line(vec![], vec![], vec![], vec![]).longitudinal_radius().is_nan());
+}

@@ -20,6 +20,9 @@ pub struct RestSummary {
     pub energies: Energies,
     /// FWHM of |C_⊥| on the bisector, X.
     pub ridge_width: Option<f64>,
+    /// Longitudinal radius of curvature of the ridge line over its middle half, X.
+    #[serde(default)]
+    pub longitudinal_radius: Option<f64>,
     /// Peak |ε_ss|/(h C_⊥) along the ridge (midpoint segments left out).
     pub max_ratio: f64,
 }
@@ -251,6 +254,7 @@ pub fn buckle_resumable(
             energy: e_rest,
             energies: path.rest.energies,
             ridge_width: finite(states[0].profile.ridge_width()),
+            longitudinal_radius: finite(states[0].profile.longitudinal_radius()),
             max_ratio: states[0].profile.max_ratio(),
         },
         steps: path.steps.len(),

@@ -46,6 +46,10 @@ pub struct RelaxSummary {
     pub sag: Option<f64>,
     /// FWHM of |C_⊥| on the bisector.
     pub ridge_width: Option<f64>,
+    /// Longitudinal radius of curvature of the ridge line over its middle half, X
+    /// ([`crate::observe::RidgeProfile::longitudinal_radius`]).
+    #[serde(default)]
+    pub longitudinal_radius: Option<f64>,
     /// ε_ss next to the ridge midpoint (the mean over the segments beside the dimple).
     pub midpoint_strain: Option<f64>,
     /// ε_ss λ^{−2/3}.
@@ -102,6 +106,7 @@ impl RelaxSummary {
             flank_displacement: obs.flank_displacement,
             sag: finite(crate::observe::sag(ridge, &x)),
             ridge_width: finite(profile.ridge_width()),
+            longitudinal_radius: finite(profile.longitudinal_radius()),
             midpoint_strain: finite(mid_strain),
             midpoint_strain_scaled: finite(mid_strain * c.lambda.powf(-2.0 / 3.0)),
             midpoint_curvature: finite(mid_curvature),
