@@ -5,17 +5,14 @@
 //! garbage, truncated, non-finite, without triangles, overflowing, or contradicting their
 //! own provenance.
 
+mod common;
+use common::ridgesim;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn ridgesim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ridgesim")).args(args).output().unwrap()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ridgesim-bad-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn tmp(name: &str) -> std::path::PathBuf {
+    common::scratch("bad", name)
 }
 
 fn is_empty_or_missing(dir: &Path) -> bool {

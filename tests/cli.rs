@@ -1,15 +1,10 @@
 //! The command line: outputs, keys scripts rely on, and bad input (exit code 2, one line).
 
-use std::process::Command;
-
-fn ridgesim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ridgesim")).args(args).output().unwrap()
-}
+mod common;
+use common::ridgesim;
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("ridgesim-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch("test", name)
 }
 
 #[test]

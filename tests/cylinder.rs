@@ -2,11 +2,13 @@
 //! compressed axially, its buckling strain against the classical γ_cl = h/(R√(3(1−ν²))).
 //! Small meshes; the measured table (R/h = 50 … 500, three resolutions) is in docs/model.md.
 
+mod common;
+use common::ridgesim;
+
 use ridgesim::energy::HessianKind;
 use ridgesim::experiment::cylinder::{self, CylinderConfig, CylinderModel, Ends, Triangulation, donnell_strain};
 use ridgesim::solve::ldlt::SparseLdlt;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
 /// R/h at λ = 1e-3, ν = 1/3, default length and sector (two classical half-wavelengths each).
 fn config(radius_over_h: f64, resolution: u32) -> CylinderConfig {
@@ -197,14 +199,8 @@ fn the_donnell_strain_is_classical_on_koiters_circle() {
     assert!((t.half_wavelength / ell - 1.0).abs() < 1e-12);
 }
 
-fn ridgesim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ridgesim")).args(args).output().unwrap()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ridgesim-cylinder-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn tmp(name: &str) -> std::path::PathBuf {
+    common::scratch("cylinder", name)
 }
 
 fn is_empty_or_missing(dir: &Path) -> bool {

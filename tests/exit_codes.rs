@@ -2,17 +2,13 @@
 //! computation failed, 2 = bad input (one line naming the option, nothing written), 3 = I/O
 //! failure. Plus reruns: the same command twice gives bit-identical numbers.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+use common::ridgesim;
 
-fn ridgesim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ridgesim")).args(args).output().unwrap()
-}
+use std::path::Path;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ridgesim-exit-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn tmp(name: &str) -> std::path::PathBuf {
+    common::scratch("exit", name)
 }
 
 fn is_empty_or_missing(dir: &Path) -> bool {

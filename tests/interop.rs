@@ -2,17 +2,11 @@
 //! both encodings; the free-edge fallback; contradicting options; the .npy copies; the sweep
 //! table on stdout and its sidecar. (The Python cross-check is scripts/check_interop.sh.)
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
+use common::ridgesim;
 
-fn ridgesim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ridgesim")).args(args).output().unwrap()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ridgesim-interop-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn tmp(name: &str) -> std::path::PathBuf {
+    common::scratch("interop", name)
 }
 
 fn json(o: &std::process::Output) -> serde_json::Value {

@@ -2,6 +2,9 @@
 //! against a matrix with known spectrum, residuals, inertia, indefinite Hessians, mode shapes,
 //! and the `modes` / `buckle --modes` command lines.
 
+mod common;
+use common::ridgesim;
+
 use ridgesim::ErrorClass;
 use ridgesim::config::{Ridge, RidgeConfig};
 use ridgesim::energy::HessianKind;
@@ -9,7 +12,6 @@ use ridgesim::load::{LoadError, LoadRun, LoadSettings, LoadStep};
 use ridgesim::modes::{EigenMethod, Metric, ModeSettings, Modes, dof_mass, lowest_modes, lowest_modes_of, mode_shape};
 use ridgesim::solve::SolveSettings;
 use ridgesim::solve::ldlt::SparseLdlt;
-use std::process::Command;
 use std::sync::OnceLock;
 
 /// The resting ridge at λ = 2e-3 on the coarsest mesh (421 nodes, 1203 dofs), relaxed once.
@@ -209,14 +211,8 @@ fn bad_settings_are_input_errors() {
     assert!("sparse".parse::<EigenMethod>().is_ok() && "dense".parse::<EigenMethod>().is_ok() && "arpack".parse::<EigenMethod>().is_err());
 }
 
-fn ridgesim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ridgesim")).args(args).output().unwrap()
-}
-
 fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("ridgesim-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch("test", name)
 }
 
 #[test]

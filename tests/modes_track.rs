@@ -2,6 +2,9 @@
 //! N_eff and K/C² as defined, the ridge-line descriptors on known fields, the track on a coarse
 //! ridge (the softening mode's eigenvalue falls towards 0 as Δ → Δ_c) and `modes --track`.
 
+mod common;
+use common::ridgesim;
+
 use ridgesim::config::{Ridge, RidgeConfig};
 use ridgesim::load::LoadSettings;
 use ridgesim::modes::track::{
@@ -10,7 +13,6 @@ use ridgesim::modes::track::{
 };
 use ridgesim::modes::{Metric, ModeSettings};
 use ridgesim::solve::SolveSettings;
-use std::process::Command;
 use std::sync::OnceLock;
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -225,14 +227,8 @@ fn the_softening_mode_goes_to_zero_at_the_threshold() {
     assert!(rel(mm.plain_rayleigh, path[4].eigenvalue) < 0.05);
 }
 
-fn ridgesim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ridgesim")).args(args).output().unwrap()
-}
-
 fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("ridgesim-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch("test", name)
 }
 
 #[test]

@@ -1,11 +1,10 @@
 //! `ridgesim render`: PNG and SVG pictures of a relaxed ridge, with and without mirror images.
 
-use std::path::Path;
-use std::process::{Command, Output};
+mod common;
+use common::ridgesim;
 
-fn ridgesim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ridgesim")).args(args).output().unwrap()
-}
+use std::path::Path;
+use std::process::Output;
 
 fn ok(out: &Output) {
     assert!(out.status.success(), "stdout {}\nstderr {}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));

@@ -32,3 +32,16 @@ pub fn ridge_sheet(lambda: f64, dihedral: f64, flanks: Flanks, resolution: u32) 
 pub fn ridge_model(lambda: f64, dihedral: f64, flanks: Flanks, resolution: u32) -> Model {
     Model::new(ridge_sheet(lambda, dihedral, flanks, resolution), Material::new(lambda, 1.0 / 3.0, 0.0).unwrap())
 }
+
+/// Run the `ridgesim` binary with `args` and wait for it.
+pub fn ridgesim(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ridgesim")).args(args).output().unwrap()
+}
+
+/// A scratch path for test `name` of the suite `suite`, unique to this process, removed if it
+/// was left over (not created).
+pub fn scratch(suite: &str, name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("ridgesim-{suite}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
