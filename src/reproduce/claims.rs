@@ -182,6 +182,23 @@ pub fn midpoint_curvature(c: &BuckleCase, state: &str) -> Option<f64> {
     Some(c.profile(state).ok()?.near_midpoint().1).filter(|k| k.is_finite())
 }
 
+/// Γ of E = E₀ + ½Γ(Δ−Δ₀)² (E₀ fixed to the resting energy) fitted over the pre-buckled states
+/// with lo·Δ_c < Δ ≤ hi·Δ_c (the rest state, Δ = 0, never: as the summary's fit); None with fewer
+/// than three such states.
+pub fn gamma_over(c: &BuckleCase, lo: f64, hi: f64) -> Option<f64> {
+    let p = c.csv("path").ok()?;
+    let dc = delta_c(c);
+    let (d, b, st, buckled) = (p.column("delta"), p.column("energy_bending"), p.column("energy_stretching"), p.column("buckled"));
+    let (x, y): (Vec<f64>, Vec<f64>) = (0..d.len())
+        .filter(|&i| buckled.get(i) == Some(&0.0) && d[i] > 0.0 && d[i] > lo * dc && d[i] <= hi * dc * (1.0 + 1e-12))
+        .map(|i| (d[i], b[i] + st[i]))
+        .unzip();
+    if x.len() < 3 {
+        return None;
+    }
+    crate::analysis::quadratic_fit_fixed_e0(&x, &y, c.summary.rest.energy).map(|f| f.gamma).filter(|g| g.is_finite())
+}
+
 /// Largest |B/B₀ − 1| of the bending energy over the pre-buckled load path.
 pub fn bending_variation(c: &BuckleCase) -> Option<f64> {
     let p = c.csv("path").ok()?;
@@ -412,6 +429,24 @@ pub fn claims(data: &Data) -> Vec<Claim> {
             format!("{v:.2} (range {lo:.2} … {hi:.2})")
         },
     ));
+    // E(Δ) is not exactly quadratic: its curvature falls towards the threshold, so Γ depends on
+    // the part of the path fitted. The upper half (Δ ≥ Δ_c/2) and the lower half separately.
+    let upper: Vec<f64> = outward.iter().filter_map(|c| Some(gamma_over(c, 0.5, 1.0)? * c.lambda().powf(1.65))).collect();
+    let lower: Vec<f64> = outward.iter().filter_map(|c| Some(gamma_over(c, 0.0, 0.5)? * c.lambda().powf(1.65))).collect();
+    out.push(
+        Claim::new(
+            "gamma_prefactor_upper",
+            "Γλ^{1.65} fitted over the upper half of the path (Δ ≥ Δ_c/2, E₀ fixed), κ/X²",
+            "3.2",
+            "±30%",
+            "thickness",
+        )
+        .within(mean(&upper), Some(3.2), 3.2 * 0.7, 3.2 * 1.3, |v| {
+            let (lo, hi) = min_max(&upper).unwrap_or((v, v));
+            let (llo, lhi) = min_max(&lower).unwrap_or((f64::NAN, f64::NAN));
+            format!("{v:.2} (range {lo:.2} … {hi:.2}; the lower half gives {llo:.2} … {lhi:.2})")
+        }),
+    );
     let gl: Vec<(f64, f64)> = outward.iter().map(|c| (c.lambda(), gamma(c))).collect();
     out.push(Claim::new("gamma_exponent", "Γ ∝ λ^b", "b = −1.65", "±0.10", "thickness").exponent(fit(&gl), -1.65, 0.10));
     let groups = by_lambda(&all_angles);
