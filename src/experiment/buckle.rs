@@ -393,3 +393,31 @@ pub fn path_csv(path: &LoadPath, modes: usize) -> String {
     }
     csv
 }
+
+/// The new ridges of a buckling run already written to `dir` (`ridgesim buckle --out DIR` or a
+/// study case), read back from its `threshold.vtu`, `buckled.vtu` and `profile_rest.csv`: what
+/// [`BuckleSummary::new_ridges`] holds for runs written since it exists, for the ones before.
+pub fn new_ridges_of_run(dir: &std::path::Path) -> Result<NewRidges, crate::Error> {
+    use crate::io::vtu::read_vtu;
+    let read = |name: &str| read_vtu(&dir.join(name)).map_err(|e| crate::Error::Failed(e.to_string()));
+    let (threshold, buckled) = (read("threshold.vtu")?, read("buckled.vtu")?);
+    let missing = |what: &str| crate::Error::Failed(format!("{}: no {what} (not a ridgesim state)", dir.display()));
+    let material = threshold.point_array("material").ok_or_else(|| missing("point field material"))?;
+    let m = material.components.max(2);
+    let mesh = crate::mesh::Mesh {
+        material: material.values.chunks_exact(m).map(|p| [p[0], p[1]]).collect(),
+        triangles: threshold.triangles.clone(),
+    };
+    let curvature = |v: &crate::io::vtu::VtuMesh| -> Result<Vec<[f64; 3]>, crate::Error> {
+        let a = v.cell_array("curvature").ok_or_else(|| missing("cell field curvature"))?;
+        Ok(a.values.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+    };
+    let area = threshold.cell_array("area").ok_or_else(|| missing("cell field area"))?.values.clone();
+    let csv_path = dir.join("profile_rest.csv");
+    let text = std::fs::read_to_string(&csv_path).map_err(|e| crate::Error::io(&csv_path, e))?;
+    let rows: Vec<Vec<f64>> = text.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect()).collect();
+    let col = |k: usize| rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect::<Vec<f64>>();
+    let rest = RidgeProfile::new(col(0), col(1), col(2), col(3), 1.0, vec![], vec![]);
+    let (_, reference) = rest.near_midpoint();
+    Ok(new_ridges(&mesh, &area, &curvature(&threshold)?, &curvature(&buckled)?, reference))
+}

@@ -580,7 +580,9 @@ pub fn claims(data: &Data) -> Vec<Claim> {
         })
         .collect();
     if !pairs.is_empty() {
-        let closer = pairs.iter().filter(|(_, l, s)| l < s).count();
+        // Closer by more than round-off: the two meshes share their ridge-line segments, so equal
+        // positions can differ in the last digits.
+        let closer = pairs.iter().filter(|(_, l, s)| *l < *s - 1e-6).count();
         let text = pairs.iter().map(|(lam, l, s)| format!("λ = {lam:.2e}: {l:.3} vs {s:.3}")).collect::<Vec<_>>().join("; ");
         out.push(
             Claim::new(
@@ -722,15 +724,11 @@ pub fn claims(data: &Data) -> Vec<Claim> {
     out
 }
 
-/// The paper's claims the report does not measure yet, with what is missing.
+/// The paper's claims the report's studies do not measure, with where they are measured.
 pub const NOT_MEASURED: &[(&str, &str)] = &[
     (
-        "new ridges at buckling (one about a ridge width long at λ = 1.25e-3; several small ones at 2e-4)",
-        "no counting of new ridges yet; see the buckled states' C_ss in `profile_buckled.csv`",
-    ),
-    (
         "shortest buckling wavelength (X/20 at λ = 1e-3, X/10 at 2e-3)",
-        "`ridgesim theory` gives the cylinder estimate; no mode-wavelength measurement yet",
+        "not in these studies (`ridgesim theory` gives the cylinder estimate); `ridgesim modes --track --lambda L --count 16` measures the wavelengths of the lowest modes near the threshold (docs/fidelity.md row 16)",
     ),
     (
         "eight lowest modes in the paper's normalisation (K/C², N_eff)",

@@ -162,7 +162,11 @@ impl Data {
                         }
                     }
                     crate::study::plan::Protocol::Buckle(_) => {
-                        let s: BuckleSummary = serde_json::from_value(summary).map_err(bad)?;
+                        let mut s: BuckleSummary = serde_json::from_value(summary).map_err(bad)?;
+                        if s.buckled && s.new_ridges.is_none() {
+                            // Written before the summary had them: read them off its states.
+                            s.new_ridges = crate::experiment::buckle::new_ridges_of_run(&store.case_dir(&hash)).ok();
+                        }
                         if s.buckled && s.threshold.is_some() {
                             buckle.push(BuckleCase { config: case.config, summary: s, dir: store.case_dir(&hash) });
                         } else {

@@ -87,7 +87,7 @@ pub fn markdown(options: &Options, studies: &[Study], data: &Data, report: &Repo
             cell(&c.source)
         );
     }
-    let _ = writeln!(md, "\nNot measured yet:\n");
+    let _ = writeln!(md, "\nNot measured by these studies:\n");
     for (claim, why) in NOT_MEASURED {
         let _ = writeln!(md, "- {claim}: {why}.");
     }
