@@ -53,6 +53,14 @@ fn renders_png_and_svg_with_and_without_mirrors() {
     // The mirror images are the sheet four more times.
     assert_eq!(sizes[1], 5 * sizes[0]);
 
+    // --view X,Y,Z as the help and README write it (with a negative component), the state after it.
+    let top = dir.join("top.png");
+    ok(&ridgesim(&["render", "--view", "0,0,-1", "--out", top.to_str().unwrap(), "--width", "128", "--height", "128", state]));
+    assert!(top.exists());
+    let out = ridgesim(&["render", state, "--view", "0,1", "--out", dir.join("v.png").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("view"));
+
     // Bad input exits 2 before drawing, naming the option.
     let bad = dir.join("bad.png");
     let out = ridgesim(&["render", state, "--out", bad.to_str().unwrap(), "--field", "nope"]);

@@ -36,7 +36,7 @@ pub struct RenderArgs {
     pub height: i64,
     /// View direction X,Y,Z (from the eye into the scene). Default: the cube-edge view down
     /// the flanks' bisector, 0.25,0.45,-1.
-    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
     pub view: Option<Vec<f64>>,
 }
 
