@@ -89,6 +89,14 @@ impl Claim {
         self
     }
 
+    /// Add `text` (if any) to the ridgesim column.
+    fn append_text(mut self, text: Option<String>) -> Claim {
+        if let Some(t) = text {
+            self.ridgesim += &t;
+        }
+        self
+    }
+
     /// Grade an exponent b ± σ against `paper` within ±`band`.
     fn exponent(self, fit: Option<PowerFit>, paper: f64, band: f64) -> Claim {
         match fit {
@@ -402,6 +410,25 @@ pub fn claims(data: &Data) -> Vec<Claim> {
         Claim::new("alpha_threshold_exponent", &format!("threshold energy ∝ α^b, 90°…126°{}", at(&angles)), "b = 2.29", "±0.10", "angles")
             .exponent(fit(&a_th), 2.29, 0.10),
     );
+    // The exponents approach theory's 7/3 as the sheet thins: the same fits at the thinnest λ of
+    // the study (when it is not the paper's).
+    let thinnest =
+        by_lambda(&all_angles).into_iter().next().filter(|(l, g)| g.len() >= 3 && Some(*l) != angles.first().map(|c| c.lambda()));
+    if let Some((l, g)) = thinnest {
+        let rest: Vec<(f64, f64)> = g.iter().map(|c| (alpha(c), c.summary.rest.energy)).collect();
+        let th: Vec<(f64, f64)> = g.iter().map(|c| (alpha(c), e_c(c))).collect();
+        out.push(
+            Claim::new(
+                "alpha_exponents_thinnest",
+                &format!("resting and threshold energy ∝ α^b, 90°…126°, thinnest λ = {l:.2e}: the rest exponent"),
+                "theory 7/3 as λ → 0",
+                "±0.10",
+                "angles",
+            )
+            .exponent(fit(&rest), 7.0 / 3.0, 0.10)
+            .append_text(fit(&th).map(|f| format!("; threshold {:.3} ± {:.3}", f.exponent, f.exponent_stderr))),
+        );
+    }
     let ratios: Vec<f64> = all_angles.iter().chain(&long).map(|c| c.summary.energy_ratio.unwrap_or(f64::NAN)).collect();
     out.push(
         Claim::new(

@@ -138,7 +138,8 @@ fn axes(scale: Scale) -> Axes {
             sharp: "[1.25e-3, 8.8e-4, 5e-4, 2.5e-4, 1.25e-4, 7e-5, 4e-5, 1.77e-5]",
             sharp_resolution: "",
             thickness_resolution: "",
-            angles_lambda: "[1.25e-3, 5.6e-4, 2.5e-4, 1.25e-4]",
+            // On to 6e-5, where the α exponents reach the paper's values (docs/fidelity.md row 5).
+            angles_lambda: "[1.25e-3, 5.6e-4, 2.5e-4, 1.25e-4, 6e-5]",
             angles: "{ from = 90, to = 126, count = 5 }",
             long: "[1.25e-3, 5e-4, 2.5e-4, 1.25e-4]",
             long_resolution: "",
