@@ -413,11 +413,13 @@ pub fn new_ridges_of_run(dir: &std::path::Path) -> Result<NewRidges, crate::Erro
         Ok(a.values.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
     };
     let area = threshold.cell_array("area").ok_or_else(|| missing("cell field area"))?.values.clone();
-    let csv_path = dir.join("profile_rest.csv");
-    let text = std::fs::read_to_string(&csv_path).map_err(|e| crate::Error::io(&csv_path, e))?;
-    let rows: Vec<Vec<f64>> = text.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect()).collect();
-    let col = |k: usize| rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect::<Vec<f64>>();
-    let rest = RidgeProfile::new(col(0), col(1), col(2), col(3), 1.0, vec![], vec![]);
+    let line = crate::io::table::Csv::read(&dir.join("profile_rest.csv"))?;
+    let names = ["s", "strain_ss", "curvature_perp", "curvature_ss"];
+    if let Some(absent) = names.iter().find(|n| !line.columns.iter().any(|c| c == *n)) {
+        return Err(missing(&format!("column {absent} in profile_rest.csv")));
+    }
+    let [s, strain, perp, longitudinal] = names.map(|n| line.column(n));
+    let rest = RidgeProfile::new(s, strain, perp, longitudinal, 1.0, vec![], vec![]);
     let (_, reference) = rest.near_midpoint();
     Ok(new_ridges(&mesh, &area, &curvature(&threshold)?, &curvature(&buckled)?, reference))
 }

@@ -379,8 +379,7 @@ pub fn claims(data: &Data) -> Vec<Claim> {
         let scaled: Vec<f64> = at_threshold.iter().map(|t| t.2).collect();
         let (lo, hi) = min_max(&peaks).unwrap_or((f64::NAN, f64::NAN));
         let (dlo, dhi) = min_max(&scaled).unwrap_or((f64::NAN, f64::NAN));
-        let spread = (hi - lo) / mean(&peaks).unwrap_or(f64::NAN);
-        claim.within(Some(spread), None, 0.0, 0.10, |v| {
+        claim.within(spread(&peaks), None, 0.0, 0.10, |v| {
             format!("{:.1}% over {} λ (peaks {lo:.3} … {hi:.3}; Δ_cλ^{{−2/3}} = {dlo:.3} … {dhi:.3})", 100.0 * v, at_threshold.len())
         })
     } else {

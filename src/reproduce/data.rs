@@ -12,60 +12,7 @@ use crate::study::store::{Store, case_hash};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// A numeric CSV table (`true`/`false` read as 1/0, empty cells as NaN).
-#[derive(Clone, Debug, Default)]
-pub struct Csv {
-    /// Column names.
-    pub columns: Vec<String>,
-    /// Rows of values.
-    pub rows: Vec<Vec<f64>>,
-}
-
-impl Csv {
-    /// Parse CSV text; `path` names it in errors.
-    pub fn parse(text: &str, path: &Path) -> Result<Csv, crate::Error> {
-        let mut lines = text.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty());
-        let columns: Vec<String> = lines.next().unwrap_or_default().split(',').map(|s| s.trim().to_string()).collect();
-        let mut rows = Vec::new();
-        for (k, line) in lines.enumerate() {
-            let row: Vec<f64> = line
-                .split(',')
-                .map(|c| match c.trim() {
-                    "" => Ok(f64::NAN),
-                    "true" => Ok(1.0),
-                    "false" => Ok(0.0),
-                    v => v.parse::<f64>(),
-                })
-                .collect::<Result<_, _>>()
-                .map_err(|e| crate::Error::Failed(format!("{} line {}: {e}", path.display(), k + 2)))?;
-            if row.len() != columns.len() {
-                return Err(crate::Error::Failed(format!(
-                    "{} line {}: {} cells, {} columns",
-                    path.display(),
-                    k + 2,
-                    row.len(),
-                    columns.len()
-                )));
-            }
-            rows.push(row);
-        }
-        Ok(Csv { columns, rows })
-    }
-
-    /// Read and parse a CSV file.
-    pub fn read(path: &Path) -> Result<Csv, crate::Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
-        Csv::parse(&text, path)
-    }
-
-    /// A column by name (empty when absent).
-    pub fn column(&self, name: &str) -> Vec<f64> {
-        match self.columns.iter().position(|c| c == name) {
-            Some(j) => self.rows.iter().map(|r| r[j]).collect(),
-            None => Vec::new(),
-        }
-    }
-}
+pub use crate::io::table::Csv;
 
 /// A finished buckle case.
 #[derive(Clone, Debug)]
