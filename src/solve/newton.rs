@@ -366,7 +366,7 @@ pub fn minimize_in(
             }
             let armijo = et.total <= e.total + newton.armijo * alpha * slope;
             let roundoff = (et.total - e.total).abs() <= super::ENERGY_ROUNDOFF * e.total.abs() && norm(&g_trial) < gn;
-            if armijo || roundoff {
+            if armijo || roundoff || noisy_armijo(e.total, et.total, alpha, slope, dot(&g_trial, &d), newton.armijo) {
                 accepted = Some(et);
                 break;
             }
@@ -399,6 +399,22 @@ pub fn minimize_in(
         MinimizeError::MaxIterations { iterations: iterations_done, gradient_norm: gn, state }
     })
 }
+
+/// Hager–Zhang's approximate Armijo test, for energies at their arithmetic noise: when E(α) is
+/// within `ENERGY_NOISE`·|E| of E(0), the decrease is judged by the trapezoid rule on the two
+/// slopes, ½α(gᵀd + g(α)ᵀd) ≤ c α gᵀd, which the gradients resolve far below that noise
+/// (Hager & Zhang, SIAM J. Optim. 16 (2005) 170, their approximate Wolfe condition). Thin sheets
+/// need it: at λ = 5e-6 the energy of one state evaluates with a scatter of ≈ 7e-13 |E| (the
+/// stretching sums strains of 1e-5 multiplied by λ⁻² = 4e10), so the last full Newton step, which
+/// lowers the gradient a hundredfold while its decrease (≈ 2e-12) is below that scatter, failed
+/// the plain test and the line search crawled to α ~ 1e-9 for several factorisations.
+fn noisy_armijo(e0: f64, e: f64, alpha: f64, slope0: f64, slope: f64, armijo: f64) -> bool {
+    e - e0 <= ENERGY_NOISE * e0.abs() && 0.5 * alpha * (slope0 + slope) <= armijo * alpha * slope0
+}
+
+/// Relative size of energy changes that [`noisy_armijo`] treats as possibly arithmetic noise
+/// (ten times the scatter measured at λ = 5e-6, far below any physical difference reported).
+const ENERGY_NOISE: f64 = 1e-11;
 
 /// An unconverged state, for the errors that carry the last state reached.
 pub(crate) fn partial(q: Vec<f64>, e: Energies, gn: f64, iterations: usize, start: Instant, history: Vec<IterationRecord>) -> Minimized {
@@ -435,4 +451,21 @@ pub fn lowest_eigenvalue_with(ldlt: &mut SparseLdlt, model: &Model, q: &[f64], p
     let mut hv = vec![0.0; n];
     model.pattern().mul_vec(&h, &v, &mut hv);
     Some(dot(&v, &hv) / dot(&v, &v))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::noisy_armijo;
+
+    #[test]
+    fn the_noisy_armijo_test_trusts_slopes_only_within_the_energy_noise() {
+        // E rose by 1e-12 relative (noise), the slope went from −1 to −0.1: a descent by the slopes.
+        assert!(noisy_armijo(46.0, 46.0 * (1.0 + 1e-12), 1.0, -1.0, -0.1, 1e-4));
+        // Same energies, but the slope changed sign and grew: the trapezoid says the energy rose.
+        assert!(!noisy_armijo(46.0, 46.0 * (1.0 + 1e-12), 1.0, -1.0, 1.5, 1e-4));
+        // A rise of 1e-9 relative is no noise, whatever the slopes say.
+        assert!(!noisy_armijo(46.0, 46.0 * (1.0 + 1e-9), 1.0, -1.0, -0.1, 1e-4));
+        // A plain decrease within the noise band with consistent slopes passes too.
+        assert!(noisy_armijo(46.0, 46.0 - 1e-12, 0.5, -2.0, -1.0, 1e-4));
+    }
 }
