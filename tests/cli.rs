@@ -139,6 +139,34 @@ fn thin_sheets_start_from_a_relaxed_thicker_one_and_land_lower() {
 }
 
 #[test]
+fn the_continuation_options_are_applied_and_recorded() {
+    // --chain-resolution runs the whole thickness chain (the target λ included) on that
+    // resolution and finishes on the target mesh; --stage-mesh and --lambda-step shape the chain.
+    // Each result is certified and records the strategy that made it. A chain on resolution 1 is
+    // too coarse at λ = 7e-6: it lands on the higher certified state (E ≈ 53.1, as the direct
+    // start on resolution 1 does) — the option is a trade the user makes, not the default.
+    let run = |extra: &[&str], name: &str| {
+        let out = tmp(name);
+        let mut args = vec!["relax", "--lambda", "7e-6", "--resolution", "2", "--json", "--quiet", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let r = ridgesim(&args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+        assert_eq!(j["stable"], true);
+        assert_eq!(j["resolution"], 2);
+        j
+    };
+    let chained = run(&["--chain-resolution", "1"], "chain-1");
+    assert_eq!(chained["solver"]["continuation"]["chain_resolution"], 1);
+    let staged = run(&["--stage-mesh", "default", "--lambda-step", "3"], "stage-default");
+    assert_eq!(staged["solver"]["continuation"]["stage_mesh"], "default");
+    assert_eq!(staged["solver"]["continuation"]["thickness"]["step"], 3.0);
+    assert!(staged["solver"]["continuation"]["chain_resolution"].is_null());
+    let (e_chain, e_staged) = (chained["energy"]["total"].as_f64().unwrap(), staged["energy"]["total"].as_f64().unwrap());
+    assert!(e_staged < 45.0 && e_chain > 1.1 * e_staged, "chain {e_chain} vs staged {e_staged}");
+}
+
+#[test]
 fn an_interrupted_sweep_resumes_from_its_written_rows() {
     let out = tmp("sweep-resume");
     let o = out.to_str().unwrap();

@@ -3,7 +3,7 @@
 use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires};
 use crate::experiment::relax::RelaxSummary;
 use crate::experiment::sweep::{self, SweepEvent, SweepSummary};
-use crate::solve::relax::{Continuation, Relaxation, Start};
+use crate::solve::relax::{Continuation, Relaxation, StageMesh, Start, ThicknessContinuation};
 use crate::solve::{Method, SolveSettings};
 use std::path::PathBuf;
 
@@ -43,6 +43,20 @@ pub struct RelaxArgs {
     /// Relax directly from the start guess (no coarse-mesh or thickness continuation).
     #[arg(long)]
     pub no_continuation: bool,
+    /// Mesh of the thicker stages of the thickness continuation (below λ = 8e-6): target (the
+    /// target's resolution, graded for each stage's λ), default (each stage's own default
+    /// resolution, at most the target's: cheaper factorisations; at λ = 1e-6 another certified
+    /// minimum, 9e-9 lower) or step-down (one resolution less per stage).
+    #[arg(long, value_enum, default_value_t = StageMesh::Target, conflicts_with = "no_continuation")]
+    pub stage_mesh: StageMesh,
+    /// Ratio of successive thicknesses in the thickness continuation, 1.1 ≤ ratio ≤ 10.
+    #[arg(long, default_value_t = crate::solve::relax::LAMBDA_STEP, conflicts_with = "no_continuation", allow_hyphen_values = true)]
+    pub lambda_step: f64,
+    /// Below λ = 8e-6: run the whole thickness chain, the target λ included, on resolution N
+    /// (1 ≤ N ≤ 64; no effect unless N is below the target's), then finish on the target mesh from
+    /// that minimum (cheaper; at λ = 1e-6 it reaches another certified minimum, 9e-9 lower).
+    #[arg(long, value_name = "N", conflicts_with = "no_continuation", value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub chain_resolution: Option<u32>,
     /// Output directory: summary.json and sheet.vtu (with --sweep: sweep.csv and sweep.json).
     #[arg(long, default_value = "out/relax")]
     pub out: PathBuf,
@@ -77,6 +91,7 @@ impl RelaxArgs {
         requires(!self.sweep && self.no_refine, "no-refine", "--sweep")?;
         requires(!self.sweep && self.resume, "resume", "--sweep")?;
         requires(self.no_continuation && self.start == Start::Sharp, "no-continuation", "--start outward or both")?;
+        crate::error::in_range("lambda-step", self.lambda_step, 1.1, 10.0)?;
         let settings = SolveSettings {
             tolerance: self.tolerance,
             max_iterations: self.max_iterations as usize,
@@ -84,7 +99,12 @@ impl RelaxArgs {
             progress: super::show_progress(self.quiet, self.json),
             threads: self.threads.count(),
         };
-        let continuation = if self.no_continuation { Continuation::NONE } else { Continuation::STANDARD };
+        let continuation = if self.no_continuation {
+            Continuation::NONE
+        } else {
+            let thickness = Some(ThicknessContinuation { below: crate::solve::relax::LAMBDA_CONTINUATION_BELOW, step: self.lambda_step });
+            Continuation { thickness, stage_mesh: self.stage_mesh, chain_resolution: self.chain_resolution, ..Continuation::STANDARD }
+        };
         Ok(Relaxation { method: self.method, settings, start: self.start, continuation })
     }
 }

@@ -75,10 +75,17 @@ pub struct Continuation {
     /// records written before it existed: [`StageMesh::Target`], the strategy of then).
     #[serde(default)]
     pub stage_mesh: StageMesh,
+    /// Where thickness continuation applies and the target's resolution is above this: run the
+    /// whole thickness chain, the target λ included, on this resolution, then finish on the
+    /// target mesh from its interpolated minimum (mesh continuation at the target λ). None: the
+    /// chain's stages use `stage_mesh` and the target λ is relaxed on the target mesh only
+    /// (absent in records written before it existed: None, the strategy of then).
+    #[serde(default)]
+    pub chain_resolution: Option<u32>,
 }
 
 /// The mesh of a thicker stage of the thickness continuation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum StageMesh {
     /// The target's resolution (graded for the stage's λ).
@@ -88,6 +95,7 @@ pub enum StageMesh {
     /// target's: a thicker sheet needs fewer nodes, so its factorisations are cheaper.
     Default,
     /// One resolution less than the next thinner stage (at least 1).
+    #[value(name = "step-down")]
     StepDown,
 }
 
@@ -109,13 +117,14 @@ pub const LAMBDA_STEP: f64 = 2.2;
 
 impl Continuation {
     /// No continuation: Newton from the start guess on the target mesh.
-    pub const NONE: Continuation = Continuation { mesh_above: None, thickness: None, stage_mesh: StageMesh::Target };
+    pub const NONE: Continuation = Continuation { mesh_above: None, thickness: None, stage_mesh: StageMesh::Target, chain_resolution: None };
     /// The standard strategy: mesh continuation above resolution 2, thickness continuation
     /// below λ = 8e-6 in steps of 2.2 (so λ = 1e-6 goes 1.06e-5 → 4.84e-6 → 2.2e-6 → 1e-6).
     pub const STANDARD: Continuation = Continuation {
         mesh_above: Some(2),
         thickness: Some(ThicknessContinuation { below: LAMBDA_CONTINUATION_BELOW, step: LAMBDA_STEP }),
         stage_mesh: StageMesh::Target,
+        chain_resolution: None,
     };
 }
 
@@ -177,7 +186,15 @@ impl Relaxation {
     fn continued(&self, ridge: &Ridge) -> Result<Minimized, MinimizeError> {
         let c = &ridge.config;
         let newton_like = matches!(self.method, Method::Newton | Method::Trust);
-        if newton_like && let Some(t) = self.continuation.thickness.filter(|t| c.lambda < t.below) {
+        let thickness = self.continuation.thickness.filter(|t| c.lambda < t.below);
+        if newton_like
+            && thickness.is_some()
+            && let Some(chain) = self.continuation.chain_resolution.filter(|&r| r < c.resolution)
+        {
+            let coarse = build(RidgeConfig { resolution: chain, ..*c })?;
+            return self.finish_from(ridge, &coarse, self.continued(&coarse));
+        }
+        if newton_like && let Some(t) = thickness {
             let lambda = c.lambda * t.step;
             let thick = build(RidgeConfig { lambda, resolution: self.continuation.stage_mesh.resolution(lambda, c.resolution), ..*c })?;
             return self.finish_from(ridge, &thick, self.continued(&thick));
