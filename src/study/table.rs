@@ -212,8 +212,10 @@ impl Headline {
     pub fn phrase(&self) -> String {
         match self {
             Headline::Relax(h) => format!("E = {:.6}", h.energy),
-            Headline::Buckle(h) => match (h.delta_c, h.energy_ratio) {
-                (Some(d), Some(r)) => format!("Δ_c = {d:.5e}, E_c/E₀ = {r:.4}"),
+            Headline::Buckle(h) => match (h.delta_c, h.energy_ratio, h.energy_threshold) {
+                (Some(d), Some(r), _) => format!("Δ_c = {d:.5e}, E_c/E₀ = {r:.4}"),
+                // A shell rests at E₀ = 0, so it has no ratio: its work E_c − E₀ instead.
+                (Some(d), None, Some(e)) => format!("Δ_c = {d:.5e}, E_c − E₀ = {:.4}", e - h.energy_rest),
                 _ => format!("E₀ = {:.6}, not buckled in {} steps", h.energy_rest, h.steps),
             },
             Headline::Modes(h) => format!("K₁ = {}", h.eigenvalues.first().map_or("—".into(), |k| format!("{k:.6e}"))),
@@ -394,5 +396,36 @@ pub fn start_name(s: Start) -> &'static str {
         Start::Outward => "outward",
         Start::Sharp => "sharp",
         Start::Both => "both",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{BuckleHeadline, Headline};
+
+    fn buckle(energy_rest: f64, energy_threshold: Option<f64>, delta_c: Option<f64>) -> Headline {
+        Headline::Buckle(BuckleHeadline {
+            energy_rest,
+            load_threshold: delta_c.map(|_| 1e-12),
+            delta_c,
+            delta_c_scaled: None,
+            energy_threshold,
+            energy_ratio: energy_threshold.filter(|_| energy_rest > 0.0).map(|e| e / energy_rest),
+            max_ratio: None,
+            gamma: None,
+            delta0: None,
+            buckle_position: None,
+            new_ridges: None,
+            new_ridge_length: None,
+            steps: 32,
+        })
+    }
+
+    #[test]
+    fn the_progress_phrase_tells_a_buckled_shell_from_an_unbuckled_path() {
+        assert_eq!(buckle(8.0, Some(10.0), Some(3e-3)).phrase(), "Δ_c = 3.00000e-3, E_c/E₀ = 1.2500");
+        // A shell rests at E₀ = 0: no ratio, but it buckled (this once read "not buckled").
+        assert_eq!(buckle(0.0, Some(4.6937), Some(2.6e-3)).phrase(), "Δ_c = 2.60000e-3, E_c − E₀ = 4.6937");
+        assert_eq!(buckle(8.0, None, None).phrase(), "E₀ = 8.000000, not buckled in 32 steps");
     }
 }
