@@ -58,10 +58,10 @@ pub struct ModesArgs {
     /// (H v = ω M v with the lumped material area, mesh-independent ω in κ/X⁴).
     #[arg(long, value_enum, default_value_t = Metric::Plain)]
     pub metric: Metric,
-    /// sparse (shift-invert Krylov–Schur on the LDLᵀ factorisation), block (shift-invert block
-    /// Lanczos on the same factorisation, --count solves at once), dense (small meshes, for
-    /// validation) or lobpcg (the baseline without shift-invert; see --time-limit).
-    #[arg(long, value_enum, default_value_t = EigenMethod::ShiftInvert)]
+    /// block (shift-invert block Lanczos on the LDLᵀ factorisation, --count solves at once; the
+    /// default), sparse (shift-invert Krylov–Schur on the same factorisation), dense (small
+    /// meshes, for validation) or lobpcg (the baseline without shift-invert; see --time-limit).
+    #[arg(long, value_enum, default_value_t = EigenMethod::Block)]
     pub method: EigenMethod,
     /// First shift σ tried (lowered until H − σI is positive definite); default 0.
     #[arg(long, allow_hyphen_values = true)]

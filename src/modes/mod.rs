@@ -11,7 +11,7 @@
 //!   M^{-1/2} H M^{-1/2} y = ω y, v = M^{-1/2} y (so vᵀ M v = 1).
 //!
 //! Methods:
-//! * [`EigenMethod::ShiftInvert`] (default): Krylov–Schur (faer's
+//! * [`EigenMethod::ShiftInvert`]: Krylov–Schur (faer's
 //!   `partial_self_adjoint_eigen`, a thick-restart Lanczos) on (A − σI)⁻¹ applied by one sparse
 //!   LDLᵀ solve; θ maps back to λ = σ + 1/θ, refined by a Rayleigh–Ritz step on A itself. σ is
 //!   lowered until A − σI is positive definite (inertia of the factorisation), so the largest θ
@@ -20,7 +20,7 @@
 //!   missed. The factorisations use a geometric
 //!   [`crate::solve::ordering::nested_dissection`] order of the mesh (a third
 //!   faster than AMD at 10⁵ nodes, same fill).
-//! * [`EigenMethod::Block`]: the same shift-invert, certificate and Rayleigh–Ritz, with a block
+//! * [`EigenMethod::Block`] (default): the same shift-invert, certificate and Rayleigh–Ritz, with a block
 //!   Lanczos (full reorthogonalisation, restarts from the wanted Ritz vectors, one final block
 //!   inverse-iteration step) whose every step solves `count` right-hand sides at once, so the
 //!   factor is read once per block. BENCHMARKS.md says where that pays.
@@ -99,12 +99,13 @@ impl Metric {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum EigenMethod {
-    /// Shift-invert Krylov–Schur on the sparse LDLᵀ factorisation (default).
+    /// Shift-invert Krylov–Schur on the sparse LDLᵀ factorisation.
     #[serde(rename = "sparse")]
     #[value(name = "sparse")]
     ShiftInvert,
-    /// Shift-invert block Lanczos on the same factorisation: each Krylov step solves a block of
-    /// `count` right-hand sides at once, reading the factor once per block.
+    /// Shift-invert block Lanczos on the same factorisation (default): each Krylov step solves a
+    /// block of `count` right-hand sides at once, reading the factor once per block (1.4 … 1.85×
+    /// faster than Krylov–Schur from 5e3 to 1e5 nodes, BENCHMARKS.md).
     Block,
     /// Dense symmetric eigendecomposition (small meshes only).
     Dense,
@@ -175,7 +176,7 @@ impl Default for ModeSettings {
         ModeSettings {
             count: 8,
             metric: Metric::Plain,
-            method: EigenMethod::ShiftInvert,
+            method: EigenMethod::Block,
             shift: None,
             tolerance: 1e-12,
             max_restarts: 1000,
