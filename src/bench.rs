@@ -371,7 +371,7 @@ pub fn modes(config: &RidgeConfig, count: usize, metric: Metric, time_limit: f64
     let h = model.hessian(&relax.q, HessianKind::Exact);
     let hessian_assembly_s = t.elapsed().as_secs_f64();
     let mass = (metric == Metric::Mass).then(|| crate::modes::dof_mass(model));
-    let base = ModeSettings { count, metric, ..Default::default() };
+    let base = ModeSettings { count, metric, method: EigenMethod::ShiftInvert, ..Default::default() };
     let t = Instant::now();
     let order = nested_dissection(model);
     let ordering_s = t.elapsed().as_secs_f64();
