@@ -117,7 +117,8 @@ pub const LAMBDA_STEP: f64 = 2.2;
 
 impl Continuation {
     /// No continuation: Newton from the start guess on the target mesh.
-    pub const NONE: Continuation = Continuation { mesh_above: None, thickness: None, stage_mesh: StageMesh::Target, chain_resolution: None };
+    pub const NONE: Continuation =
+        Continuation { mesh_above: None, thickness: None, stage_mesh: StageMesh::Target, chain_resolution: None };
     /// The standard strategy: mesh continuation above resolution 2, thickness continuation
     /// below λ = 8e-6 in steps of 2.2 (so λ = 1e-6 goes 1.06e-5 → 4.84e-6 → 2.2e-6 → 1e-6).
     pub const STANDARD: Continuation = Continuation {
