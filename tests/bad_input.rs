@@ -129,6 +129,7 @@ fn every_bad_input_exits_2_with_one_line_and_writes_nothing() {
     add(&["relax", "--lambda-step", "1.05"], "lambda-step");
     add(&["relax", "--lambda-step", "nan"], "lambda-step");
     add(&["relax", "--stage-mesh", "coarse"], "stage-mesh");
+    add(&["relax", "--no-continuation", "--stage-mesh", "default"], "stage-mesh");
     add(&["relax", "--no-continuation", "--start", "sharp"], "no-continuation");
     add(&["buckle", "--growth", "nan"], "growth");
     add(&["buckle", "--growth", "inf"], "growth");

@@ -30,7 +30,8 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',', default_value = "lbfgs,cg")]
     pub baselines: Vec<String>,
     /// Instead of assembly: relax with Newton, then the --count lowest normal modes by
-    /// shift-invert Krylov–Schur and by the baseline without shift-invert (Jacobi-preconditioned
+    /// shift-invert Krylov–Schur, by shift-invert block Lanczos (the default of `modes`) and by the
+    /// baseline without shift-invert (Jacobi-preconditioned
     /// block LOBPCG, up to --time-limit) on the same Hessian, side by side.
     #[arg(long, conflicts_with = "solvers")]
     pub modes: bool,

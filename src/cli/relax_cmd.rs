@@ -47,15 +47,15 @@ pub struct RelaxArgs {
     /// target's resolution, graded for each stage's λ), default (each stage's own default
     /// resolution, at most the target's: cheaper factorisations; at λ = 1e-6 another certified
     /// minimum, 9e-9 lower) or step-down (one resolution less per stage).
-    #[arg(long, value_enum, default_value_t = StageMesh::Target, conflicts_with = "no_continuation")]
+    #[arg(long, value_enum, default_value_t = StageMesh::Target, conflicts_with_all = ["no_continuation", "from"])]
     pub stage_mesh: StageMesh,
     /// Ratio of successive thicknesses in the thickness continuation, 1.1 ≤ ratio ≤ 10.
-    #[arg(long, default_value_t = crate::solve::relax::LAMBDA_STEP, conflicts_with = "no_continuation", allow_hyphen_values = true)]
+    #[arg(long, default_value_t = crate::solve::relax::LAMBDA_STEP, conflicts_with_all = ["no_continuation", "from"], allow_hyphen_values = true)]
     pub lambda_step: f64,
     /// Below λ = 8e-6: run the whole thickness chain, the target λ included, on resolution N
     /// (1 ≤ N ≤ 64; no effect unless N is below the target's), then finish on the target mesh from
     /// that minimum (cheaper; at λ = 1e-6 it reaches another certified minimum, 9e-9 lower).
-    #[arg(long, value_name = "N", conflicts_with = "no_continuation", value_parser = clap::value_parser!(u32).range(1..=64))]
+    #[arg(long, value_name = "N", conflicts_with_all = ["no_continuation", "from"], value_parser = clap::value_parser!(u32).range(1..=64))]
     pub chain_resolution: Option<u32>,
     /// Output directory: summary.json and sheet.vtu (with --sweep: sweep.csv and sweep.json).
     #[arg(long, default_value = "out/relax")]
@@ -102,8 +102,9 @@ impl RelaxArgs {
         let continuation = if self.no_continuation {
             Continuation::NONE
         } else {
-            let thickness = Some(ThicknessContinuation { below: crate::solve::relax::LAMBDA_CONTINUATION_BELOW, step: self.lambda_step });
-            Continuation { thickness, stage_mesh: self.stage_mesh, chain_resolution: self.chain_resolution, ..Continuation::STANDARD }
+            let standard = Continuation::STANDARD;
+            let thickness = standard.thickness.map(|t| ThicknessContinuation { step: self.lambda_step, ..t });
+            Continuation { thickness, stage_mesh: self.stage_mesh, chain_resolution: self.chain_resolution, ..standard }
         };
         Ok(Relaxation { method: self.method, settings, start: self.start, continuation })
     }
