@@ -324,14 +324,17 @@ fn dense_comparison(nx: usize, ny: usize, nine: bool, extra: usize, seed: u64) {
         assert_eq!(inertia, Inertia { negative: 0, zero: 0, positive: p.n }, "{what}");
         assert!(inertia.is_positive_definite());
 
-        // Same analysis reused across value sets and shifts.
-        let r1 = check_against_dense(&mut ldlt, &spd, &mut rng, Par::Seq, &format!("{what} spd"));
-        let r2 = check_against_dense(&mut ldlt, &indef, &mut rng, Par::Seq, &format!("{what} indef"));
-        eprintln!(
-            "{what}: worst residual (cond<1e4 / all / max cond) spd {:.1e} {:.1e} {:.1e}, \
-             indef {:.1e} {:.1e} {:.1e}",
-            r1.0, r1.1, r1.2, r2.0, r2.1, r2.2
-        );
+        // Same analysis reused across value sets and shifts; one thread (faer's kernels) and
+        // two (the tree-parallel factorisation and solves where supernodal).
+        for par in [Par::Seq, Par::rayon(2)] {
+            let r1 = check_against_dense(&mut ldlt, &spd, &mut rng, par, &format!("{what} {par:?} spd"));
+            let r2 = check_against_dense(&mut ldlt, &indef, &mut rng, par, &format!("{what} {par:?} indef"));
+            eprintln!(
+                "{what} {par:?}: worst residual (cond<1e4 / all / max cond) spd {:.1e} {:.1e} {:.1e}, \
+                 indef {:.1e} {:.1e} {:.1e}",
+                r1.0, r1.1, r1.2, r2.0, r2.1, r2.2
+            );
+        }
     }
 }
 
@@ -590,26 +593,94 @@ fn zero_and_nonfinite_pivots_are_breakdown() {
     // [[0, 1], [1, 0]]: first pivot is exactly 0 whatever the ordering.
     let p = dense_pattern(2);
     let a = Csc::build(&p, &[0.0, 0.0], &[1.0]);
-    for v in VARIANTS {
+    for (v, par) in VARIANTS.into_iter().flat_map(|v| [(v, Par::Seq), (v, Par::rayon(2))]) {
         let mut ldlt = analyse(&a, v);
-        match ldlt.factorize(a.mat(), 0.0, Par::Seq) {
+        match ldlt.factorize(a.mat(), 0.0, par) {
             Err(LdltError::Breakdown(msg)) => assert!(!msg.is_empty()),
-            other => panic!("{v:?}: expected Breakdown, got {other:?}"),
+            other => panic!("{v:?} {par:?}: expected Breakdown, got {other:?}"),
         }
         // A shift fixes it: eigenvalues of A are ±1.
-        assert_eq!(ldlt.factorize(a.mat(), 2.0, Par::Seq).unwrap(), Inertia { negative: 0, zero: 0, positive: 2 });
-        assert_eq!(ldlt.factorize(a.mat(), 0.5, Par::Seq).unwrap(), Inertia { negative: 1, zero: 0, positive: 1 });
+        assert_eq!(ldlt.factorize(a.mat(), 2.0, par).unwrap(), Inertia { negative: 0, zero: 0, positive: 2 });
+        assert_eq!(ldlt.factorize(a.mat(), 0.5, par).unwrap(), Inertia { negative: 1, zero: 0, positive: 1 });
         // Singular SPD-semidefinite: diag(1, 0) with the shift -1 on [[2,0],[0,1]].
         let b = Csc::build(&p, &[2.0, 1.0], &[0.0]);
-        assert!(matches!(ldlt.factorize(b.mat(), -1.0, Par::Seq), Err(LdltError::Breakdown(_))));
+        assert!(matches!(ldlt.factorize(b.mat(), -1.0, par), Err(LdltError::Breakdown(_))));
         // Non-finite values or shift.
         let mut nan = a.clone();
         nan.val[0] = f64::NAN;
-        assert!(matches!(ldlt.factorize(nan.mat(), 2.0, Par::Seq), Err(LdltError::Breakdown(_))));
-        assert!(matches!(ldlt.factorize(a.mat(), f64::INFINITY, Par::Seq), Err(LdltError::Breakdown(_))));
+        assert!(matches!(ldlt.factorize(nan.mat(), 2.0, par), Err(LdltError::Breakdown(_))));
+        assert!(matches!(ldlt.factorize(a.mat(), f64::INFINITY, par), Err(LdltError::Breakdown(_))));
         // Still usable afterwards.
-        assert!(ldlt.factorize(a.mat(), 2.0, Par::Seq).is_ok());
+        assert!(ldlt.factorize(a.mat(), 2.0, par).is_ok());
     }
+}
+
+/// The tree-parallel factorisation and solves (two threads, `ridgesim::solve::supernodal`) give
+/// faer's sequential results to rounding on a mesh-like pattern with many supernodes: the same
+/// inertia at shifts across the spectrum, solutions agreeing to 1e-9, a block of right-hand
+/// sides equal to its columns solved one by one, and a zero pivot deep in the tree reported as a
+/// breakdown as on one thread.
+#[test]
+fn tree_parallel_factorisation_matches_sequential() {
+    let mut rng = Rng(2027);
+    let p = grid_pattern(60, 50, true, 40, &mut rng);
+    let n = p.n;
+    let spd = spd_values(&p, &mut rng);
+    let indef = random_values(&p, &mut rng);
+    let mut seq = analyse(&spd, Variant::Supernodal);
+    let mut tree = analyse(&spd, Variant::Supernodal);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    pool.install(|| {
+        for (a, shift) in [(&spd, 0.0), (&spd, -3.0), (&indef, 0.0), (&indef, 2.5)] {
+            let i_seq = seq.factorize(a.mat(), shift, Par::Seq);
+            let i_tree = tree.factorize(a.mat(), shift, Par::rayon(2));
+            assert!(tree.is_tree_parallel(), "the tree-parallel path was not planned");
+            let (i_seq, i_tree) = match (i_seq, i_tree) {
+                (Ok(x), Ok(y)) => (x, y),
+                (x, y) => panic!("shift {shift}: {x:?} vs {y:?}"),
+            };
+            assert_eq!(i_seq, i_tree, "shift {shift}");
+            let k = 5;
+            let b: Vec<f64> = random_rhs(n * k, &mut rng);
+            let mut block = faer::Mat::<f64>::from_fn(n, k, |i, j| b[j * n + i]);
+            tree.solve_block_in_place(block.as_mut(), Par::rayon(2));
+            for j in 0..k {
+                let col = &b[j * n..(j + 1) * n];
+                let (mut xs, mut xt) = (col.to_vec(), col.to_vec());
+                seq.solve_in_place(&mut xs, Par::Seq);
+                tree.solve_in_place(&mut xt, Par::rayon(2));
+                let scale = xs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let diff = xs.iter().zip(&xt).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                let diff_block = (0..n).fold(0.0f64, |m, i| m.max((block[(i, j)] - xt[i]).abs()));
+                // Rounding in another order, amplified by the conditioning of the indefinite shifts
+                // (measured: ≤ 2.2e-12 of their size, residuals ≤ 7e-12): 1e-9 leaves room.
+                assert!(diff <= 1e-9 * scale, "shift {shift}: single solves differ by {diff:e} (scale {scale:e})");
+                assert!(diff_block <= 1e-9 * scale, "shift {shift}: block column {j} differs by {diff_block:e}");
+                let res = rel_residual(a, shift, &xt, col);
+                eprintln!(
+                    "shift {shift}: seq vs tree {:.1e}, block vs single {:.1e}, residual {res:.1e}",
+                    diff / scale,
+                    diff_block / scale
+                );
+                assert!(res < 1e-8, "shift {shift}: residual {res:e}");
+            }
+        }
+        // An exactly singular leading block somewhere in the tree: a breakdown on both paths.
+        let mut singular = spd.clone();
+        for k in singular.col_ptr[0]..singular.col_ptr[1] {
+            singular.val[k] = 0.0;
+        }
+        for j in 0..n {
+            for k in singular.col_ptr[j]..singular.col_ptr[j + 1] {
+                if singular.row_idx[k] == 0 {
+                    singular.val[k] = 0.0;
+                }
+            }
+        }
+        assert!(matches!(seq.factorize(singular.mat(), 0.0, Par::Seq), Err(LdltError::Breakdown(_))));
+        assert!(matches!(tree.factorize(singular.mat(), 0.0, Par::rayon(2)), Err(LdltError::Breakdown(_))));
+        assert!(tree.factorize(spd.mat(), 0.0, Par::rayon(2)).is_ok(), "usable after a breakdown");
+    });
 }
 
 #[test]

@@ -234,6 +234,14 @@ fn krylov_schur(ldlt: &mut SparseLdlt, n: usize, want: usize, settings: &ModeSet
     Ok((vecs, op.applications.load(Ordering::Relaxed)))
 }
 
+/// Largest basis of [`block_lanczos`] before a restart: 16 blocks, at most 256 vectors, never
+/// less than Krylov–Schur's. A restart from the Ritz vectors throws the rest of the Krylov space
+/// away; with blocks of 8 the wanted pairs converge in about 12 blocks, so 64 vectors forced a
+/// restart (128 → 104 solves at 2.8e4 nodes; 848 → 208 with 16 modes, BENCHMARKS.md).
+fn block_max_dim(want: usize) -> usize {
+    krylov_max_dim(want).max((16 * want).min(256))
+}
+
 /// Block Lanczos on (A − σI)⁻¹ with the factorisation in `ldlt`, full reorthogonalisation and
 /// restarts from the wanted Ritz vectors: the vectors of the `want` largest θ (n × want) and the
 /// number of columns solved. Each step solves a whole block of `want` right-hand sides at once,
@@ -247,7 +255,7 @@ pub(crate) fn block_lanczos(
     settings: &ModeSettings,
     par: Par,
 ) -> Result<(Mat<f64>, usize), ModeError> {
-    let max_dim = krylov_max_dim(want);
+    let max_dim = block_max_dim(want).min(n.saturating_sub(1)).max(krylov_max_dim(want));
     if max_dim >= n {
         return Err(ModeError::KrylovSpace { want, max_dim, n });
     }

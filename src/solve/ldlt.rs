@@ -41,6 +41,8 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side, Spec};
 
+use super::supernodal::{TreePlan, ZeroPivot};
+
 /// Pivot signs of D in A + σI = L D Lᵀ (Sylvester: eigenvalue counts of A + σI).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Inertia {
@@ -97,6 +99,12 @@ pub struct SparseLdlt {
     scratch_par: Par,
     /// Whether `l_values` holds a successful factorization.
     factorized: bool,
+    /// The tree-parallel factorisation and solves for more than one thread (supernodal only),
+    /// planned at the first call with more than one thread: None = not planned yet, Some(None) =
+    /// not available (simplicial), Some(Some(plan)).
+    tree: Option<Option<TreePlan>>,
+    /// Permuted right-hand sides of the tree-parallel solve.
+    permuted: Vec<f64>,
 }
 
 impl fmt::Debug for SparseLdlt {
@@ -209,7 +217,19 @@ impl SparseLdlt {
             .map_err(|_| LdltError::Symbolic("out of memory allocating scratch".into()))?;
         let l_values = vec![0.0; symbolic.len_val()];
 
-        Ok(Self { n, symbolic, pattern: pattern_owned, diag_pos, values: vec![0.0; nnz], l_values, mem, scratch_par, factorized: false })
+        Ok(Self {
+            n,
+            symbolic,
+            pattern: pattern_owned,
+            diag_pos,
+            values: vec![0.0; nnz],
+            l_values,
+            mem,
+            scratch_par,
+            factorized: false,
+            tree: None,
+            permuted: Vec::new(),
+        })
     }
 
     /// Numeric LDLᵀ of A + shift·I (A with the analysed pattern). Must not allocate per call
@@ -261,6 +281,14 @@ impl SparseLdlt {
             return Ok(Inertia { negative: 0, zero: 0, positive: 0 });
         }
 
+        if self.tree_plan(par).is_some() {
+            let tree = self.tree.as_ref().and_then(Option::as_ref).expect("tree plan present");
+            tree.factorize(&self.values, &mut self.l_values, par)
+                .map_err(|ZeroPivot(index)| LdltError::Breakdown(format!("zero or non-finite pivot at (permuted) index {index}")))?;
+            let inertia = self.read_inertia()?;
+            self.factorized = true;
+            return Ok(inertia);
+        }
         self.ensure_scratch(par);
         let a_shifted = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
         let stack = MemStack::new(&mut self.mem);
@@ -290,9 +318,12 @@ impl SparseLdlt {
         if self.n == 0 {
             return;
         }
-        self.ensure_scratch(par);
         let n = self.n;
         let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        if self.tree_plan(par).is_some() {
+            return self.tree_solve(rhs, par);
+        }
+        self.ensure_scratch(par);
         let stack = MemStack::new(&mut self.mem);
         LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(Conj::No, rhs, par, stack);
     }
@@ -308,6 +339,9 @@ impl SparseLdlt {
         if self.n == 0 || rhs.ncols() == 0 {
             return;
         }
+        if self.tree_plan(par).is_some() {
+            return self.tree_solve(rhs, par);
+        }
         self.ensure_scratch(par);
         let req = self.symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par);
         if !MemStack::new(&mut self.mem).can_hold(req) {
@@ -318,6 +352,34 @@ impl SparseLdlt {
         LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(Conj::No, rhs, par, stack);
     }
 
+    /// The tree-parallel plan where `par` has more than one thread and the factor is
+    /// supernodal (planned at the first such call); None: faer's own sequential kernels.
+    fn tree_plan(&mut self, par: Par) -> Option<&TreePlan> {
+        if par.degree() <= 1 {
+            return None;
+        }
+        if self.tree.is_none() {
+            self.tree = Some(match self.symbolic.raw() {
+                SymbolicCholeskyRaw::Supernodal(sym) => {
+                    let fwd: Option<Vec<usize>> = self.symbolic.perm().map(|p| p.arrays().0.to_vec());
+                    TreePlan::new(sym, fwd.as_deref(), self.pattern.col_ptr(), self.pattern.row_idx())
+                }
+                SymbolicCholeskyRaw::Simplicial(_) => None,
+            });
+        }
+        self.tree.as_ref().and_then(Option::as_ref)
+    }
+
+    /// The tree-parallel solve ([`TreePlan::solve`]).
+    fn tree_solve(&mut self, rhs: MatMut<'_, f64>, par: Par) {
+        let len = self.n * rhs.ncols();
+        if self.permuted.len() < len {
+            self.permuted.resize(len, 0.0);
+        }
+        let tree = self.tree.as_ref().and_then(Option::as_ref).expect("tree plan present");
+        tree.solve(&self.l_values, rhs, &mut self.permuted, par);
+    }
+
     /// Stored entries of the factor L (its fill, diagonal blocks included).
     pub fn factor_nnz(&self) -> usize {
         self.l_values.len()
@@ -326,6 +388,12 @@ impl SparseLdlt {
     /// Matrix dimension.
     pub fn n(&self) -> usize {
         self.n
+    }
+
+    /// Whether calls with more than one thread run on the tree-parallel path
+    /// (`crate::solve::supernodal`); known after the first such call.
+    pub fn is_tree_parallel(&self) -> bool {
+        matches!(self.tree, Some(Some(_)))
     }
 
     /// Whether faer chose (or was forced to) the supernodal variant.

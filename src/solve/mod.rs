@@ -9,6 +9,7 @@ pub mod newton;
 pub mod ordering;
 pub mod relax;
 pub(crate) mod sparse;
+pub(crate) mod supernodal;
 pub mod trust;
 
 use crate::energy::Energies;
