@@ -452,9 +452,7 @@ impl TreePlan {
                     *wi = li * dk;
                 }
             }
-            let mut t = MatMut::from_column_major_slice_mut(&mut sc.t[..r * mid], r, mid);
-            let big = r * mid * dnc > 1 << 20;
-            matmul(t.rb_mut(), Accum::Replace, ld_below, wt.rb().transpose(), 1.0, if big { par } else { Par::Seq });
+            let kernel_par = if r * mid * dnc > 1 << 20 { par } else { Par::Seq };
             // Rows of d's pattern below s's block are in s's pattern (both sorted): merge.
             let mut q = 0;
             for ii in 0..r {
@@ -468,12 +466,23 @@ impl TreePlan {
                     nc + q
                 };
             }
-            // Where d's rows are consecutive rows of s (often), the scatter is a plain subtraction.
-            let contiguous = r == 0 || sc.rows[r - 1] - sc.rows[0] == r - 1;
+            let rows_contiguous = r == 0 || sc.rows[r - 1] - sc.rows[0] == r - 1;
+            let cols_contiguous = mid == 0 || dpat[p0 + mid - 1] - dpat[p0] == mid - 1;
+            if rows_contiguous && cols_contiguous && mid > 0 {
+                // The update is a dense submatrix of s's block (often, at the top of the tree):
+                // accumulate into it directly. Its part above the diagonal block's diagonal is
+                // written too, and cleared after the dense factorisation (which reads only the
+                // lower triangle).
+                let mut dest = MatMut::from_column_major_slice_mut(&mut ls[..], nr, nc).submatrix_mut(sc.rows[0], dpat[p0] - s0, r, mid);
+                matmul(dest.rb_mut(), Accum::Add, ld_below, wt.rb().transpose(), -1.0, kernel_par);
+                continue;
+            }
+            let mut t = MatMut::from_column_major_slice_mut(&mut sc.t[..r * mid], r, mid);
+            matmul(t.rb_mut(), Accum::Replace, ld_below, wt.rb().transpose(), 1.0, kernel_par);
             for jj in 0..mid {
                 let col = (dpat[p0 + jj] - s0) * nr;
                 let tcol = &sc.t[jj * r..(jj + 1) * r];
-                if contiguous {
+                if rows_contiguous {
                     let start = col + sc.rows[jj];
                     for (x, v) in ls[start..start + r - jj].iter_mut().zip(&tcol[jj..]) {
                         *x -= v;
