@@ -460,3 +460,69 @@ impl SparseLdlt {
         Ok(inertia)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::sparse::SparseColMat;
+
+    /// A 2-D grid with a 9-point stencil (both triangles, diagonally dominant): many supernodes
+    /// and a wide top separator.
+    fn grid(nx: usize, ny: usize) -> SparseColMat<usize, f64> {
+        let n = nx * ny;
+        let mut triplets = Vec::new();
+        for x in 0..nx {
+            for y in 0..ny {
+                let i = x * ny + y;
+                for dx in -1i64..=1 {
+                    for dy in -1i64..=1 {
+                        let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+                        if xx < 0 || yy < 0 || xx >= nx as i64 || yy >= ny as i64 {
+                            continue;
+                        }
+                        let j = xx as usize * ny + yy as usize;
+                        let v = if i == j { 9.0 } else { -1.0 + 0.01 * ((i * 7 + j * 3) % 5) as f64 };
+                        let v = if i == j { v } else { 0.5 * (v + (-1.0 + 0.01 * ((j * 7 + i * 3) % 5) as f64)) };
+                        triplets.push(faer::sparse::Triplet::new(i, j, v));
+                    }
+                }
+            }
+        }
+        SparseColMat::try_new_from_triplets(n, n, &triplets).unwrap()
+    }
+
+    /// The tree-parallel factor (subtrees on two threads, and — with the threshold lowered to 0 —
+    /// every supernode's updates split by columns) holds faer's sequential factor values to
+    /// rounding, at a positive definite and at an indefinite shift.
+    #[test]
+    fn tree_factor_values_match_faer() {
+        let a = grid(40, 30);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        for split in [false, true] {
+            let params = CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: faer::sparse::linalg::SupernodalThreshold::FORCE_SUPERNODAL,
+                ..Default::default()
+            };
+            let mut seq = SparseLdlt::analyse_with_params(a.symbolic(), params).unwrap();
+            let mut tree = SparseLdlt::analyse_with_params(a.symbolic(), params).unwrap();
+            assert!(seq.is_supernodal());
+            for shift in [0.0, -4.5] {
+                let i_seq = seq.factorize(a.as_ref(), shift, Par::Seq).unwrap();
+                let i_tree = pool.install(|| {
+                    let i = tree.factorize(a.as_ref(), shift, Par::rayon(2));
+                    if split {
+                        tree.tree.as_mut().and_then(Option::as_mut).expect("tree plan").parallel_update_work = 0.0;
+                        tree.factorize(a.as_ref(), shift, Par::rayon(2))
+                    } else {
+                        i
+                    }
+                });
+                assert!(tree.is_tree_parallel());
+                assert_eq!(i_seq, i_tree.unwrap(), "shift {shift}");
+                let scale = seq.l_values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let diff = seq.l_values.iter().zip(&tree.l_values).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                assert!(diff <= 1e-11 * scale, "split {split}, shift {shift}: factor values differ by {diff:e} (scale {scale:e})");
+            }
+        }
+    }
+}

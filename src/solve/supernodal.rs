@@ -68,6 +68,11 @@ pub(crate) struct TreePlan {
     size: Vec<usize>,
     /// Estimated flops of s's subtree.
     subtree_work: Vec<f64>,
+    /// Flops of the updates s receives from its descendants.
+    update_work: Vec<f64>,
+    /// Update flops above which a supernode's updates are split among the threads by columns
+    /// ([`PARALLEL_UPDATE_WORK`]; the unit test lowers it to 0 to run that path on small matrices).
+    pub(crate) parallel_update_work: f64,
     /// Lower-triangle entries of the permuted A per supernode: (offset in the supernode's block,
     /// index in the compact values of A), `entries[entry_ptr[s]..entry_ptr[s + 1]]`.
     entry_ptr: Vec<usize>,
@@ -89,6 +94,9 @@ impl std::fmt::Debug for TreePlan {
         f.debug_struct("TreePlan").field("n", &self.n).field("supernodes", &(self.begin.len() - 1)).finish()
     }
 }
+
+/// Update flops above which a supernode's updates are split among the threads by columns.
+const PARALLEL_UPDATE_WORK: f64 = 2e7;
 
 /// Why the numeric factorisation stopped: a zero pivot at this permuted index.
 pub(crate) struct ZeroPivot(pub usize);
@@ -179,6 +187,7 @@ impl TreePlan {
         }
         // Updates: d updates every supernode its pattern meets.
         let mut updater_count = vec![0usize; ns + 1];
+        let mut update_work = vec![0.0f64; ns];
         let mut targets: Vec<(usize, usize)> = Vec::new();
         let (mut max_w, mut max_t) = (0, 0);
         for d in 0..ns {
@@ -193,6 +202,7 @@ impl TreePlan {
                 max_t = max_t.max(r * mid);
                 targets.push((s, d));
                 updater_count[s + 1] += 1;
+                update_work[s] += 2.0 * (r * mid * d_ncols) as f64;
                 p += mid;
             }
         }
@@ -276,6 +286,8 @@ impl TreePlan {
             place,
             size,
             subtree_work,
+            update_work,
+            parallel_update_work: PARALLEL_UPDATE_WORK,
             entry_ptr,
             entries,
             fwd,
@@ -430,6 +442,60 @@ impl TreePlan {
         for &(dest, src) in &self.entries[self.entry_ptr[s]..self.entry_ptr[s + 1]] {
             ls[dest] += values[src];
         }
+        let threads = par.degree();
+        if threads > 1 && self.update_work[s] > self.parallel_update_work {
+            // A heavy supernode at the top of the tree: its updates are split by columns among
+            // the threads (disjoint column ranges of the block, so no two write the same entry).
+            let bounds = self.column_split(s, threads);
+            let mut parts: Vec<(usize, usize, &mut [f64])> = Vec::with_capacity(threads);
+            let mut rest = &mut ls[..];
+            for w in bounds.windows(2) {
+                let (part, tail) = rest.split_at_mut((w[1] - w[0]) * nr);
+                parts.push((w[0], w[1], part));
+                rest = tail;
+            }
+            use rayon::prelude::*;
+            parts.into_par_iter().for_each(|(lo, hi, cols)| {
+                let mut scratch = self.take_scratch(1);
+                // SAFETY: the caller's contract; `cols` is this range's own columns.
+                unsafe { self.apply_updates(l, s, lo, hi, cols, &mut scratch, Par::Seq) };
+                self.give_back(scratch);
+            });
+        } else {
+            // SAFETY: the caller's contract.
+            unsafe { self.apply_updates(l, s, 0, nc, &mut ls[..], sc, par) };
+        }
+        let mut block = MatMut::from_column_major_slice_mut(ls, nr, nc);
+        let (mut top, mut bot) = block.rb_mut().split_at_row_mut(nc);
+        cholesky_in_place(top.rb_mut(), LdltRegularization::default(), par, MemStack::new(&mut sc.mem), dense_params())
+            .map_err(|faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }| ZeroPivot(index + s0))?;
+        for j in 0..nc {
+            for i in 0..j {
+                top[(i, j)] = 0.0;
+            }
+        }
+        solve_unit_lower_triangular_in_place(top.rb(), bot.rb_mut().transpose_mut(), par);
+        for j in 0..nc {
+            let d = 1.0 / top[(j, j)];
+            for i in 0..pat.len() {
+                bot[(i, j)] *= d;
+            }
+        }
+        Ok(())
+    }
+
+    /// Subtract from columns `lo..hi` of s's block (`cols`, column-major, the block's row count
+    /// per column) the updates L_d D_d L_dᵀ of every descendant d that updates s.
+    ///
+    /// # Safety
+    /// `cols` is accessed by no one else; every descendant's block is finished.
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn apply_updates(&self, l: SharedValues, s: usize, lo: usize, hi: usize, cols: &mut [f64], sc: &mut Scratch, par: Par) {
+        let (s0, s1) = (self.begin[s], self.begin[s + 1]);
+        let nc = s1 - s0;
+        let pat = self.pattern(s);
+        let nr = nc + pat.len();
+        let ls = cols;
         for &d in &self.updaters[self.updater_ptr[s]..self.updater_ptr[s + 1]] {
             let (d0, d1) = (self.begin[d], self.begin[d + 1]);
             let dnc = d1 - d0;
@@ -439,8 +505,12 @@ impl TreePlan {
             let ld =
                 unsafe { std::slice::from_raw_parts(l.0.add(self.value_ptr[d]) as *const f64, self.value_ptr[d + 1] - self.value_ptr[d]) };
             let ld = MatRef::from_column_major_slice(ld, dnr, dnc);
-            let p0 = dpat.partition_point(|&r| r < s0);
-            let mid = dpat[p0..].partition_point(|&r| r < s1);
+            // d's rows in s's columns lo..hi: dpat[p0..p0 + mid].
+            let p0 = dpat.partition_point(|&r| r < s0 + lo);
+            let mid = dpat[p0..].partition_point(|&r| r < s0 + hi);
+            if mid == 0 {
+                continue;
+            }
             let r = dpat.len() - p0;
             let ld_below = ld.subrows(dnc + p0, r);
             let ld_mid = ld.subrows(dnc + p0, mid);
@@ -466,21 +536,22 @@ impl TreePlan {
                     nc + q
                 };
             }
-            let rows_contiguous = r == 0 || sc.rows[r - 1] - sc.rows[0] == r - 1;
-            let cols_contiguous = mid == 0 || dpat[p0 + mid - 1] - dpat[p0] == mid - 1;
-            if rows_contiguous && cols_contiguous && mid > 0 {
+            let rows_contiguous = sc.rows[r - 1] - sc.rows[0] == r - 1;
+            let cols_contiguous = dpat[p0 + mid - 1] - dpat[p0] == mid - 1;
+            if rows_contiguous && cols_contiguous {
                 // The update is a dense submatrix of s's block (often, at the top of the tree):
                 // accumulate into it directly. Its part above the diagonal block's diagonal is
                 // written too, and cleared after the dense factorisation (which reads only the
                 // lower triangle).
-                let mut dest = MatMut::from_column_major_slice_mut(&mut ls[..], nr, nc).submatrix_mut(sc.rows[0], dpat[p0] - s0, r, mid);
+                let mut dest =
+                    MatMut::from_column_major_slice_mut(&mut ls[..], nr, hi - lo).submatrix_mut(sc.rows[0], dpat[p0] - s0 - lo, r, mid);
                 matmul(dest.rb_mut(), Accum::Add, ld_below, wt.rb().transpose(), -1.0, kernel_par);
                 continue;
             }
             let mut t = MatMut::from_column_major_slice_mut(&mut sc.t[..r * mid], r, mid);
             matmul(t.rb_mut(), Accum::Replace, ld_below, wt.rb().transpose(), 1.0, kernel_par);
             for jj in 0..mid {
-                let col = (dpat[p0 + jj] - s0) * nr;
+                let col = (dpat[p0 + jj] - s0 - lo) * nr;
                 let tcol = &sc.t[jj * r..(jj + 1) * r];
                 if rows_contiguous {
                     let start = col + sc.rows[jj];
@@ -494,23 +565,24 @@ impl TreePlan {
                 }
             }
         }
-        let mut block = MatMut::from_column_major_slice_mut(ls, nr, nc);
-        let (mut top, mut bot) = block.rb_mut().split_at_row_mut(nc);
-        cholesky_in_place(top.rb_mut(), LdltRegularization::default(), par, MemStack::new(&mut sc.mem), dense_params())
-            .map_err(|faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }| ZeroPivot(index + s0))?;
-        for j in 0..nc {
-            for i in 0..j {
-                top[(i, j)] = 0.0;
+    }
+
+    /// Column boundaries 0 = b₀ < … < b_k = ncols splitting s's block into `parts` ranges of about
+    /// equal update work (column c of the lower trapezoid has nrows − c entries).
+    fn column_split(&self, s: usize, parts: usize) -> Vec<usize> {
+        let nc = self.begin[s + 1] - self.begin[s];
+        let nr = nc + self.pattern_len[s];
+        let total: f64 = (0..nc).map(|c| (nr - c) as f64).sum();
+        let mut bounds = vec![0];
+        let mut acc = 0.0;
+        for c in 0..nc {
+            acc += (nr - c) as f64;
+            if acc >= total * bounds.len() as f64 / parts as f64 && bounds.len() < parts && c + 1 < nc {
+                bounds.push(c + 1);
             }
         }
-        solve_unit_lower_triangular_in_place(top.rb(), bot.rb_mut().transpose_mut(), par);
-        for j in 0..nc {
-            let d = 1.0 / top[(j, j)];
-            for i in 0..pat.len() {
-                bot[(i, j)] *= d;
-            }
-        }
-        Ok(())
+        bounds.push(nc);
+        bounds
     }
 
     /// Solve A X = B in place (`rhs` n × k, original order) with the factor in `l_values`.
