@@ -542,7 +542,8 @@ pub struct ScaleBench {
     /// Stored entries of Newton's LDLᵀ factor (AMD ordering), from the symbolic analysis.
     pub factor_nnz: usize,
     /// Memory the numeric factorisation needs beyond what is held before it: the factor's values
-    /// (8 bytes per entry) and the compact copy of the matrix values, in bytes.
+    /// (8 bytes per entry), the compact copy of the matrix values and, with more than one thread,
+    /// the tree-parallel plan (16 bytes per lower-triangle entry), in bytes.
     pub factor_bytes: u64,
     /// Peak resident memory the process may reach with the numeric factorisation (bytes), or
     /// None for no limit.
@@ -591,7 +592,11 @@ pub fn scale(config: &RidgeConfig, threads: usize, memory_budget: Option<u64>) -
         let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| Error::Failed(e.to_string()))?;
         done("symbolic analysis (AMD)", t);
         let factor_nnz = ldlt.factor_nnz();
-        let factor_bytes = 8 * (factor_nnz as u64 + model.pattern().nnz() as u64);
+        // With more than one thread the tree-parallel factorisation adds its plan: a destination
+        // and a source index per lower-triangle entry of the matrix (solve/supernodal.rs).
+        let lower_entries = (model.pattern().nnz() + n) as u64 / 2;
+        let tree_bytes = if threads > 1 { 16 * lower_entries } else { 0 };
+        let factor_bytes = 8 * (factor_nnz as u64 + model.pattern().nnz() as u64) + tree_bytes;
         let par = if threads > 1 { faer::Par::rayon(threads) } else { faer::Par::Seq };
         let held = peak_rss_bytes().unwrap_or(0);
         match memory_budget {

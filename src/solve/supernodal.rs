@@ -243,13 +243,23 @@ impl TreePlan {
             Some(f) => f.to_vec(),
             None => (0..n).collect(),
         };
-        let mut per_super: Vec<Vec<(usize, usize)>> = vec![Vec::new(); ns];
+        // Two passes (count, then place) so that the entries are built in place, without a
+        // second copy at the peak (16 bytes per lower entry of A: 0.4 GB at 3×10⁵ nodes).
+        let lower = |j: usize| (col_ptr[j]..col_ptr[j + 1]).filter(move |&k| row_idx[k] >= j);
+        let mut entry_ptr = vec![0usize; ns + 1];
         for j in 0..n {
-            for k in col_ptr[j]..col_ptr[j + 1] {
+            for k in lower(j) {
+                entry_ptr[super_of[inv[row_idx[k]].min(inv[j])] + 1] += 1;
+            }
+        }
+        for s in 0..ns {
+            entry_ptr[s + 1] += entry_ptr[s];
+        }
+        let mut entries = vec![(0usize, 0usize); entry_ptr[ns]];
+        let mut fill = entry_ptr.clone();
+        for j in 0..n {
+            for k in lower(j) {
                 let i = row_idx[k];
-                if i < j {
-                    continue; // only the lower triangle is read
-                }
                 let (pi, pj) = (inv[i].max(inv[j]), inv[i].min(inv[j]));
                 let s = super_of[pj];
                 let nrows = begin[s + 1] - begin[s] + pattern_len[s];
@@ -259,14 +269,9 @@ impl TreePlan {
                     let pos = pattern(s).binary_search(&pi).ok()?;
                     begin[s + 1] - begin[s] + pos
                 };
-                per_super[s].push(((pj - begin[s]) * nrows + local_row, k));
+                entries[fill[s]] = ((pj - begin[s]) * nrows + local_row, k);
+                fill[s] += 1;
             }
-        }
-        let mut entry_ptr = vec![0usize; ns + 1];
-        let mut entries = Vec::with_capacity(per_super.iter().map(Vec::len).sum());
-        for (s, e) in per_super.into_iter().enumerate() {
-            entries.extend(e);
-            entry_ptr[s + 1] = entries.len();
         }
         let max_rows = (0..ns).map(|s| pattern_len[s]).max().unwrap_or(0);
         let max_ncols = (0..ns).map(|s| begin[s + 1] - begin[s]).max().unwrap_or(0);
