@@ -13,7 +13,9 @@
 //! * [`SparseLdlt::factorize`] copies the values, adds the shift on the (precomputed)
 //!   diagonal positions, and runs faer's numeric LDLᵀ into the preallocated factor.
 //!   No heap allocation happens in this path (faer takes all of its workspace from the
-//!   stack buffer); with `Par::Rayon` the thread pool may allocate internally.
+//!   stack buffer). With more than one thread a supernodal factor is computed, and solved with,
+//!   by the tree-parallel kernels of [`crate::solve::supernodal`] instead (same layout, same
+//!   pivots; planned at the first such call, and their pooled buffers may allocate).
 //! * The factorization is a plain LDLᵀ **without pivoting** (faer's `factorize_numeric_ldlt`,
 //!   no dynamic regularization). For indefinite matrices it can break down or be inaccurate
 //!   when a pivot is tiny; an exactly zero or non-finite pivot is reported as
@@ -361,8 +363,7 @@ impl SparseLdlt {
         if self.tree.is_none() {
             self.tree = Some(match self.symbolic.raw() {
                 SymbolicCholeskyRaw::Supernodal(sym) => {
-                    let fwd: Option<Vec<usize>> = self.symbolic.perm().map(|p| p.arrays().0.to_vec());
-                    TreePlan::new(sym, fwd.as_deref(), self.pattern.col_ptr(), self.pattern.row_idx())
+                    TreePlan::new(sym, self.symbolic.perm().map(|p| p.arrays()), self.pattern.col_ptr(), self.pattern.row_idx())
                 }
                 SymbolicCholeskyRaw::Simplicial(_) => None,
             });

@@ -17,9 +17,10 @@
 //!
 //! The factor is stored in faer's layout (each supernode a dense column-major block, the unit-lower
 //! L of its diagonal block with D on the diagonal), so inertia reading and faer's own solve work on
-//! it unchanged. Subtrees below a work cutoff run sequentially in postorder; the supernodes above
-//! it (the top separators of the nested dissection) run one at a time with the threads in their
-//! dense kernels.
+//! it unchanged. Subtrees below a work cutoff run sequentially in postorder; each supernode above
+//! it (the heavy top of the tree) splits its updates among the threads by column ranges and puts
+//! the threads into its dense kernels. Used only with more than one thread
+//! ([`crate::solve::ldlt::SparseLdlt`] keeps faer's kernels on one).
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::{LdltParams, LdltRegularization, cholesky_in_place, cholesky_in_place_scratch};
@@ -85,7 +86,7 @@ pub(crate) struct TreePlan {
     max_rows: usize,
     max_ncols: usize,
     /// Buffers of finished tasks, handed to the next ones (after the first factorisation and
-    /// solve nothing is allocated: the sequential path allocates nothing).
+    /// solve with a given number of right-hand sides, tasks reuse them).
     scratch: Mutex<Vec<Scratch>>,
 }
 
@@ -107,12 +108,13 @@ fn dense_params() -> Spec<LdltParams, f64> {
 
 impl TreePlan {
     /// The plan for faer's supernodal structure `sym` with the fill-reducing permutation
-    /// (`fwd[i]` = original index of permuted unknown i; None = identity), for the compact
-    /// pattern (`col_ptr`, `row_idx`, both triangles) of A. None when the supernodes are not in
-    /// a postorder of their elimination tree (then faer's sequential factorisation is used).
+    /// (`(fwd, inv)`: `fwd[i]` = original index of permuted unknown i, `inv` its inverse; None =
+    /// identity), for the compact pattern (`col_ptr`, `row_idx`, both triangles) of A. None when
+    /// the structure is not as expected (a supernode's parent not after it, an entry of A outside
+    /// the symbolic pattern); then faer's own kernels are used.
     pub(crate) fn new(
         sym: &SymbolicSupernodalCholesky<usize>,
-        fwd: Option<&[usize]>,
+        perm: Option<(&[usize], &[usize])>,
         col_ptr: &[usize],
         row_idx: &[usize],
     ) -> Option<TreePlan> {
@@ -229,19 +231,9 @@ impl TreePlan {
             }
         }
         // A's lower triangle, permuted, placed in the blocks.
-        let inv: Vec<usize> = match fwd {
-            Some(f) => {
-                let mut inv = vec![0usize; n];
-                for (i, &o) in f.iter().enumerate() {
-                    inv[o] = i;
-                }
-                inv
-            }
-            None => (0..n).collect(),
-        };
-        let fwd: Vec<usize> = match fwd {
-            Some(f) => f.to_vec(),
-            None => (0..n).collect(),
+        let (fwd, inv): (Vec<usize>, Vec<usize>) = match perm {
+            Some((f, i)) => (f.to_vec(), i.to_vec()),
+            None => ((0..n).collect(), (0..n).collect()),
         };
         // Two passes (count, then place) so that the entries are built in place, without a
         // second copy at the peak (16 bytes per lower entry of A: 0.4 GB at 3×10⁵ nodes).
@@ -275,7 +267,7 @@ impl TreePlan {
         }
         let max_rows = (0..ns).map(|s| pattern_len[s]).max().unwrap_or(0);
         let max_ncols = (0..ns).map(|s| begin[s + 1] - begin[s]).max().unwrap_or(0);
-        let mut plan = TreePlan {
+        let plan = TreePlan {
             n,
             begin,
             pattern_ptr,
@@ -303,8 +295,6 @@ impl TreePlan {
             max_ncols,
             scratch: Mutex::new(Vec::new()),
         };
-        let first = plan.new_scratch(1);
-        plan.scratch = Mutex::new(vec![first]);
         Some(plan)
     }
 
@@ -341,31 +331,16 @@ impl TreePlan {
         &self.rows[self.pattern_ptr[s]..self.pattern_ptr[s] + self.pattern_len[s]]
     }
 
-    fn n_supernodes(&self) -> usize {
-        self.begin.len() - 1
-    }
-
     /// Run `task(s, par)` on every supernode, each after all of its descendants (`upward`) or
-    /// after its ancestors (not `upward`). Subtrees lighter than the cutoff run sequentially on
-    /// one thread with `Par::Seq`; the heavier supernodes above them get `par`.
+    /// after its ancestors (not `upward`), on the current rayon pool. Subtrees lighter than the
+    /// cutoff run sequentially on one thread with `Par::Seq`; the heavier supernodes above them
+    /// get `par`.
     fn schedule<F>(&self, par: Par, upward: bool, rhs: usize, task: &F)
     where
         F: Fn(usize, Par, &mut Scratch) + Sync,
     {
-        let threads = par.degree();
-        if threads <= 1 {
-            let mut scratch = self.take_scratch(rhs);
-            let ns = self.n_supernodes();
-            if upward {
-                (0..ns).for_each(|s| task(s, Par::Seq, &mut scratch));
-            } else {
-                (0..ns).rev().for_each(|s| task(s, Par::Seq, &mut scratch));
-            }
-            self.give_back(scratch);
-            return;
-        }
         let total: f64 = self.roots.iter().map(|&r| self.subtree_work[r]).sum();
-        let cutoff = total / (8 * threads) as f64;
+        let cutoff = total / (8 * par.degree().max(1)) as f64;
         rayon::scope(|scope| {
             for &r in &self.roots {
                 scope.spawn(move |_| self.subtree(r, cutoff, par, upward, rhs, task));
