@@ -14,7 +14,7 @@
 //!   diagonal positions, and runs faer's numeric LDLᵀ into the preallocated factor.
 //!   No heap allocation happens in this path (faer takes all of its workspace from the
 //!   stack buffer). With more than one thread a supernodal factor is computed, and solved with,
-//!   by the tree-parallel kernels of [`crate::solve::supernodal`] instead (same layout, same
+//!   by the tree-parallel kernels of `solve/supernodal.rs` instead (same layout, same
 //!   pivots; planned at the first such call, and their pooled buffers may allocate).
 //! * The factorization is a plain LDLᵀ **without pivoting** (faer's `factorize_numeric_ldlt`,
 //!   no dynamic regularization). For indefinite matrices it can break down or be inaccurate
