@@ -46,7 +46,7 @@ pub(super) fn dense_modes(a: SparseColMatRef<'_, usize, f64>, settings: &ModeSet
     let _ = theta;
     let (vals, vecs) = rayleigh_ritz(a, top.as_ref(), par)?;
     let vectors: Vec<Vec<f64>> = (0..k).map(|j| col_slice(&vecs, j).to_vec()).collect();
-    let residuals = residuals(a, &vals[..k], &vectors);
+    let residuals = residuals(a, &vals[..k], &vectors, settings.par());
     Ok(Modes {
         metric: settings.metric,
         method: EigenMethod::Dense,

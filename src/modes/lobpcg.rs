@@ -134,7 +134,7 @@ pub(super) fn lobpcg(a: SparseColMatRef<'_, usize, f64>, order: Option<&[usize]>
     let vectors: Vec<Vec<f64>> = (0..k).map(|j| col_slice(&x, j).to_vec()).collect();
     let mut ldlt = SparseLdlt::analyse_ordered(a.symbolic(), order)?;
     let negative = inertia_at_zero(&mut ldlt, a, par)?;
-    let residuals = residuals(a, &theta, &vectors);
+    let residuals = residuals(a, &theta, &vectors, par);
     Ok(Modes {
         metric: settings.metric,
         method: EigenMethod::Lobpcg,

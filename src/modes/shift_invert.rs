@@ -179,7 +179,7 @@ pub(super) fn shift_invert(
             }
             certificate = Some((tau, count));
         }
-        let residuals = residuals(a, &vals[..k], &vectors[..k]);
+        let residuals = residuals(a, &vals[..k], &vectors[..k], par);
         return Ok(Modes {
             metric: settings.metric,
             method: if settings.method == EigenMethod::Block { EigenMethod::Block } else { EigenMethod::ShiftInvert },
@@ -234,6 +234,13 @@ fn krylov_schur(ldlt: &mut SparseLdlt, n: usize, want: usize, settings: &ModeSet
     Ok((vecs, op.applications.load(Ordering::Relaxed)))
 }
 
+/// Appends the columns of `m` to the column-major array `storage` (of `m.nrows()` rows).
+fn append_columns(storage: &mut Vec<f64>, m: MatRef<'_, f64>) {
+    for j in 0..m.ncols() {
+        storage.extend_from_slice(m.col(j).try_as_col_major().expect("contiguous column").as_slice());
+    }
+}
+
 /// Largest basis of [`block_lanczos`] before a restart: 16 blocks, at most 256 vectors, never
 /// less than Krylov–Schur's. A restart from the Ritz vectors throws the rest of the Krylov space
 /// away; with blocks of 8 the wanted pairs converge in about 12 blocks, so 64 vectors forced a
@@ -263,28 +270,31 @@ pub(crate) fn block_lanczos(
     let mut start = Mat::from_fn(n, want, |i, j| seed[j * n + i]);
     let mut applications = 0;
     for _ in 0..=settings.max_restarts.min(50) {
-        let mut basis = vec![orthonormalize(start.clone())];
+        // The Krylov basis, its blocks side by side in one column-major n × dim array (capacity
+        // for the whole basis, filled block by block), so each Gram–Schmidt pass is two products
+        // with all of it rather than two per block.
+        let mut storage: Vec<f64> = Vec::with_capacity(n * (max_dim + want));
+        append_columns(&mut storage, orthonormalize(start.clone()).as_ref());
         let mut offsets = vec![0usize];
         let mut t = Mat::<f64>::zeros(max_dim + want, max_dim + want);
         loop {
-            let j = basis.len() - 1;
-            let mut w = basis[j].clone();
+            let j = offsets.len() - 1;
+            let dim = storage.len() / n;
+            let basis = MatRef::from_column_major_slice(&storage, n, dim);
+            let mut w = basis.subcols(offsets[j], dim - offsets[j]).to_owned();
             ldlt.solve_block_in_place(w.as_mut(), par);
             applications += w.ncols();
-            // Two passes of block Gram–Schmidt against every block: the projections are the
+            // Two passes of block Gram–Schmidt against the whole basis: the projections are the
             // blocks T_ij = V_iᵀ (A − σI)⁻¹ V_j, i ≤ j, of the projected operator.
             for _ in 0..2 {
-                for (i, vi) in basis.iter().enumerate() {
-                    let c = tmul(vi.as_ref(), w.as_ref(), par);
-                    sub_mul(w.as_mut(), vi.as_ref(), c.as_ref(), par);
-                    for r in 0..c.nrows() {
-                        for q in 0..c.ncols() {
-                            t[(offsets[i] + r, offsets[j] + q)] += c[(r, q)];
-                        }
+                let c = tmul(basis, w.as_ref(), par);
+                sub_mul(w.as_mut(), basis, c.as_ref(), par);
+                for r in 0..dim {
+                    for q in 0..c.ncols() {
+                        t[(r, offsets[j] + q)] += c[(r, q)];
                     }
                 }
             }
-            let dim = offsets[j] + basis[j].ncols();
             let tt = Mat::from_fn(dim, dim, |r, c| {
                 // The upper blocks were computed; mirror them (the diagonal blocks symmetrised).
                 let (a, b) = if r <= c { (r, c) } else { (c, r) };
@@ -307,11 +317,7 @@ pub(crate) fn block_lanczos(
                 k == want && (dim - want..dim).all(|col| residual(col) <= (settings.tolerance * vals[col].abs()).max(1e-16 * top));
             let full = dim + want > max_dim;
             if converged || full {
-                let mut y = Mat::<f64>::zeros(n, want);
-                for (bi, vb) in basis.iter().enumerate() {
-                    let zb = Mat::from_fn(vb.ncols(), want, |r, c| z[(offsets[bi] + r, dim - want + c)]);
-                    faer::linalg::matmul::matmul(y.as_mut(), faer::Accum::Add, vb.as_ref(), zb.as_ref(), 1.0, par);
-                }
+                let mut y = mul(basis, z.as_ref().subcols(dim - want, want), par);
                 if converged {
                     // One more block solve: the residual in (A − σI)⁻¹ is tiny, but its part
                     // along A's stiff directions is amplified by ‖A‖ in A's own residual; one
@@ -332,7 +338,7 @@ pub(crate) fn block_lanczos(
                 return Err(ModeError::NotConverged { converged: k, wanted: want });
             }
             offsets.push(dim);
-            basis.push(q);
+            append_columns(&mut storage, q.as_ref());
         }
     }
     Err(ModeError::NotConverged { converged: 0, wanted: want })
