@@ -34,9 +34,10 @@ const TMUL_ROWS_PER_THREAD: usize = 16_384;
 /// C = Aᵀ B.
 ///
 /// The operands are tall (n ≈ 10⁵–10⁶ rows) and narrow (a few to a few hundred columns), so the
-/// product is a sum over rows. faer splits a product by its output, which here is tiny: on two
-/// threads that made Vᵀw of a 3×10⁵ × 96 basis 7× slower than one thread (0.23 vs 0.032 s,
-/// BENCHMARKS.md). So the rows are split into one contiguous chunk per thread, each chunk's
+/// product is a sum over rows. faer splits a product by its output, which here is tiny: for Vᵀw
+/// with V 3×10⁵ × 96 its two threads gained nothing on a quiet machine (0.032 vs 0.026 s) and
+/// were 7–16× slower than one thread when another job shared the cores (BENCHMARKS.md). So the
+/// rows are split into one contiguous chunk per thread, each chunk's
 /// product is taken on its own thread and the partial sums are added in chunk order
 /// (deterministic for a given thread count).
 pub(super) fn tmul(a: MatRef<'_, f64>, b: MatRef<'_, f64>, par: Par) -> Mat<f64> {
