@@ -129,6 +129,9 @@ fn every_bad_input_exits_2_with_one_line_and_writes_nothing() {
     add(&["relax", "--lambda-step", "1.05"], "lambda-step");
     add(&["relax", "--lambda-step", "nan"], "lambda-step");
     add(&["relax", "--stage-mesh", "coarse"], "stage-mesh");
+    add(&["relax", "--stage-secant", "1.5"], "stage-secant");
+    add(&["relax", "--stage-secant", "-0.1"], "stage-secant");
+    add(&["relax", "--no-continuation", "--stage-secant", "0"], "stage-secant");
     add(&["relax", "--no-continuation", "--stage-mesh", "default"], "stage-mesh");
     add(&["relax", "--no-continuation", "--start", "sharp"], "no-continuation");
     add(&["buckle", "--growth", "nan"], "growth");

@@ -167,6 +167,33 @@ fn the_continuation_options_are_applied_and_recorded() {
 }
 
 #[test]
+fn the_secant_predictor_of_the_thickness_chain_keeps_the_minimum_and_is_recorded() {
+    // λ = 3e-6 goes 1.45e-5 → 6.6e-6 → 3e-6: the last stage has two stages before it, so the
+    // secant predictor applies there. With half a step (the default) the chain reaches the same
+    // certified minimum as without it; the full step lands on another one on this coarse mesh.
+    let run = |extra: &[&str], name: &str| {
+        let out = tmp(name);
+        let mut args = vec!["relax", "--lambda", "3e-6", "--resolution", "1", "--json", "--quiet", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let r = ridgesim(&args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+        assert_eq!(j["stable"], true);
+        j
+    };
+    let plain = run(&["--stage-secant", "0"], "secant-0");
+    let standard = run(&[], "secant-default");
+    let full = run(&["--stage-secant", "1"], "secant-1");
+    assert_eq!(plain["solver"]["continuation"]["thickness"]["secant"], 0.0);
+    assert_eq!(standard["solver"]["continuation"]["thickness"]["secant"], 0.5);
+    let e = |j: &serde_json::Value| j["energy"]["total"].as_f64().unwrap();
+    let (e_plain, e_standard, e_full) = (e(&plain), e(&standard), e(&full));
+    assert!((e_standard - e_plain).abs() <= 1e-10 * e_plain, "secant ½ {e_standard} vs none {e_plain}");
+    // Measured: 63.90996039798 (none, ½) vs 63.91031908656 (1): a different certified state.
+    assert!((e_full - e_plain).abs() > 1e-6 * e_plain, "secant 1 {e_full} vs none {e_plain}");
+}
+
+#[test]
 fn an_interrupted_sweep_resumes_from_its_written_rows() {
     let out = tmp("sweep-resume");
     let o = out.to_str().unwrap();

@@ -52,6 +52,11 @@ pub struct RelaxArgs {
     /// Ratio of successive thicknesses in the thickness continuation, 1.1 ≤ ratio ≤ 10.
     #[arg(long, default_value_t = crate::solve::relax::LAMBDA_STEP, conflicts_with_all = ["no_continuation", "from"], allow_hyphen_values = true)]
     pub lambda_step: f64,
+    /// Secant predictor of the thickness continuation, 0 ≤ W ≤ 1: each stage after the second
+    /// starts from the last stage's minimum moved on by W times the step from the one before
+    /// (0: from the last minimum itself; 1 overshoots at λ = 1e-6).
+    #[arg(long, value_name = "W", default_value_t = crate::solve::relax::STAGE_SECANT, conflicts_with_all = ["no_continuation", "from"], allow_hyphen_values = true)]
+    pub stage_secant: f64,
     /// Below λ = 8e-6: run the whole thickness chain, the target λ included, on resolution N
     /// (1 ≤ N ≤ 64; no effect unless N is below the target's), then finish on the target mesh from
     /// that minimum (cheaper; at λ = 1e-6 it reaches another certified minimum, 9e-9 lower).
@@ -92,6 +97,7 @@ impl RelaxArgs {
         requires(!self.sweep && self.resume, "resume", "--sweep")?;
         requires(self.no_continuation && self.start == Start::Sharp, "no-continuation", "--start outward or both")?;
         crate::error::in_range("lambda-step", self.lambda_step, 1.1, 10.0)?;
+        crate::error::in_range("stage-secant", self.stage_secant, 0.0, 1.0)?;
         let settings = SolveSettings {
             tolerance: self.tolerance,
             max_iterations: self.max_iterations as usize,
@@ -103,7 +109,7 @@ impl RelaxArgs {
             Continuation::NONE
         } else {
             let standard = Continuation::STANDARD;
-            let thickness = standard.thickness.map(|t| ThicknessContinuation { step: self.lambda_step, ..t });
+            let thickness = standard.thickness.map(|t| ThicknessContinuation { step: self.lambda_step, secant: self.stage_secant, ..t });
             Continuation { thickness, stage_mesh: self.stage_mesh, chain_resolution: self.chain_resolution, ..standard }
         };
         Ok(Relaxation { method: self.method, settings, start: self.start, continuation })

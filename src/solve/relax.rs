@@ -59,6 +59,12 @@ pub struct ThicknessContinuation {
     pub below: f64,
     /// Ratio of successive thicknesses (> 1).
     pub step: f64,
+    /// Secant predictor: a stage with two thicker stages before it starts from the last one's
+    /// minimum q₁ moved on by this fraction of the step from the one before, q₁ + w (q₁ − q₀)
+    /// (both interpolated onto the stage's mesh). 0 = plain q₁ (absent in records written before
+    /// it existed: 0, the strategy of then).
+    #[serde(default)]
+    pub secant: f64,
 }
 
 /// How a relaxation reaches the target mesh and thickness. From the start guess alone, Newton
@@ -114,16 +120,19 @@ impl StageMesh {
 pub const LAMBDA_CONTINUATION_BELOW: f64 = 8e-6;
 /// Ratio of successive thicknesses in that continuation.
 pub const LAMBDA_STEP: f64 = 2.2;
+/// Weight of the secant predictor between thickness stages ([`ThicknessContinuation::secant`]).
+pub const STAGE_SECANT: f64 = 0.5;
 
 impl Continuation {
     /// No continuation: Newton from the start guess on the target mesh.
     pub const NONE: Continuation =
         Continuation { mesh_above: None, thickness: None, stage_mesh: StageMesh::Target, chain_resolution: None };
     /// The standard strategy: mesh continuation above resolution 2, thickness continuation
-    /// below λ = 8e-6 in steps of 2.2 (so λ = 1e-6 goes 1.06e-5 → 4.84e-6 → 2.2e-6 → 1e-6).
+    /// below λ = 8e-6 in steps of 2.2 (so λ = 1e-6 goes 1.06e-5 → 4.84e-6 → 2.2e-6 → 1e-6), each
+    /// stage after the second started by the secant predictor with weight ½.
     pub const STANDARD: Continuation = Continuation {
         mesh_above: Some(2),
-        thickness: Some(ThicknessContinuation { below: LAMBDA_CONTINUATION_BELOW, step: LAMBDA_STEP }),
+        thickness: Some(ThicknessContinuation { below: LAMBDA_CONTINUATION_BELOW, step: LAMBDA_STEP, secant: STAGE_SECANT }),
         stage_mesh: StageMesh::Target,
         chain_resolution: None,
     };
@@ -195,16 +204,54 @@ impl Relaxation {
             let coarse = build(RidgeConfig { resolution: chain, ..*c })?;
             return self.finish_from(ridge, &coarse, self.continued(&coarse));
         }
-        if newton_like && let Some(t) = thickness {
-            let lambda = c.lambda * t.step;
-            let thick = build(RidgeConfig { lambda, resolution: self.continuation.stage_mesh.resolution(lambda, c.resolution), ..*c })?;
-            return self.finish_from(ridge, &thick, self.continued(&thick));
+        if newton_like && thickness.is_some() {
+            return self.thickness_chain(ridge).map(|(m, _)| m);
         }
         if newton_like && self.continuation.mesh_above.is_some_and(|m| c.resolution > m) {
             let coarse = build(RidgeConfig { resolution: (c.resolution / 2).max(1), ..*c })?;
             return self.finish_from(ridge, &coarse, self.from(&coarse, &coarse.rest_guess()));
         }
         self.from(ridge, &ridge.rest_guess())
+    }
+
+    /// The thickness continuation down to `ridge`'s λ: the minimum there, and the thicker stage
+    /// it started from (its ridge and minimum, for the next stage's secant predictor).
+    fn thickness_chain(&self, ridge: &Ridge) -> Result<(Minimized, Option<(Ridge, Vec<f64>)>), MinimizeError> {
+        let c = &ridge.config;
+        let Some(t) = self.continuation.thickness.filter(|t| c.lambda < t.below) else {
+            return self.continued(ridge).map(|m| (m, None));
+        };
+        let lambda = c.lambda * t.step;
+        let thick = build(RidgeConfig { lambda, resolution: self.continuation.stage_mesh.resolution(lambda, c.resolution), ..*c })?;
+        let (first, before) = match self.thickness_chain(&thick) {
+            Ok((m, before)) => (m, before),
+            // A stage that stopped short still gives a start: its last state (no secant).
+            Err(e) => match e.last_state() {
+                Some(s) => (s.clone(), None),
+                None => return Err(e),
+            },
+        };
+        let mut q0 = ridge.interpolate_from(&thick, &first.q);
+        if let Some((older, q_older)) = before.as_ref().filter(|_| t.secant != 0.0) {
+            // Along the chain the minimum moves smoothly with log λ (the ridge narrows and sags
+            // as λ^{1/3}): step on along the last step. The full step (w = 1) overshoots at
+            // λ = 1e-6 into a slow crawl; half a step keeps the minima (BENCHMARKS.md).
+            let q_prev = ridge.interpolate_from(older, q_older);
+            for (a, b) in q0.iter_mut().zip(&q_prev) {
+                *a += t.secant * (*a - b);
+            }
+        }
+        match self.from(ridge, &q0) {
+            Ok(mut m) => {
+                m.iterations += first.iterations;
+                m.seconds += first.seconds;
+                Ok((m, Some((thick, first.q))))
+            }
+            Err(mut e) => {
+                e.add_stage(first.iterations, first.seconds);
+                Err(e)
+            }
+        }
     }
 
     /// Finish on `ridge` from a relaxation of `other` (same geometry, another mesh or thickness),
