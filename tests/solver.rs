@@ -153,9 +153,15 @@ fn stage_mesh_resolutions() {
     assert_eq!(StageMesh::Default.resolution(2.2e-6, 3), 3);
     assert_eq!(StageMesh::StepDown.resolution(2.2e-6, 6), 5);
     assert_eq!(StageMesh::StepDown.resolution(2.2e-6, 1), 1);
-    // Records written before the field existed read back as the strategy of then.
+    // Records written before the fields existed read back as the strategy of then: the standard
+    // one without the secant predictor (added in the seventh session).
     let old: Continuation = serde_json::from_str(r#"{"mesh_above": 2, "thickness": {"below": 8e-6, "step": 2.2}}"#).unwrap();
-    assert_eq!(old, Continuation::STANDARD);
+    let then = Continuation {
+        thickness: Continuation::STANDARD.thickness.map(|t| ridgesim::solve::relax::ThicknessContinuation { secant: 0.0, ..t }),
+        ..Continuation::STANDARD
+    };
+    assert_eq!(old, then);
+    assert_eq!(Continuation::STANDARD.thickness.unwrap().secant, 0.5);
 }
 
 #[test]
