@@ -232,11 +232,12 @@ impl Relaxation {
             },
         };
         let mut q0 = ridge.interpolate_from(&thick, &first.q);
-        if let Some((older, q_older)) = before.as_ref().filter(|_| t.secant != 0.0) {
+        // (`before` is consumed here: its ridge is not kept alive through this stage's solve.)
+        if let Some((older, q_older)) = before.filter(|_| t.secant != 0.0) {
             // Along the chain the minimum moves smoothly with log λ (the ridge narrows and sags
             // as λ^{1/3}): step on along the last step. The full step (w = 1) overshoots at
             // λ = 1e-6 into a slow crawl; half a step keeps the minima (BENCHMARKS.md).
-            let q_prev = ridge.interpolate_from(older, q_older);
+            let q_prev = ridge.interpolate_from(&older, &q_older);
             for (a, b) in q0.iter_mut().zip(&q_prev) {
                 *a += t.secant * (*a - b);
             }
