@@ -138,6 +138,19 @@ fn thin_sheets_start_from_a_relaxed_thicker_one_and_land_lower() {
     assert!(continued < 0.9 * direct, "continued {continued} vs direct {direct}");
 }
 
+/// `ridgesim relax --lambda L --resolution N --json` with `extra`, into a scratch directory `name`:
+/// its summary, asserted successful and certified.
+fn certified_relax(lambda: &str, resolution: &str, extra: &[&str], name: &str) -> serde_json::Value {
+    let out = tmp(name);
+    let mut args = vec!["relax", "--lambda", lambda, "--resolution", resolution, "--json", "--quiet", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let r = ridgesim(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(j["stable"], true);
+    j
+}
+
 #[test]
 fn the_continuation_options_are_applied_and_recorded() {
     // --chain-resolution runs the whole thickness chain (the target λ included) on that
@@ -146,13 +159,7 @@ fn the_continuation_options_are_applied_and_recorded() {
     // too coarse at λ = 7e-6: it lands on the higher certified state (E ≈ 53.1, as the direct
     // start on resolution 1 does) — the option is a trade the user makes, not the default.
     let run = |extra: &[&str], name: &str| {
-        let out = tmp(name);
-        let mut args = vec!["relax", "--lambda", "7e-6", "--resolution", "2", "--json", "--quiet", "--out", out.to_str().unwrap()];
-        args.extend_from_slice(extra);
-        let r = ridgesim(&args);
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-        let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
-        assert_eq!(j["stable"], true);
+        let j = certified_relax("7e-6", "2", extra, name);
         assert_eq!(j["resolution"], 2);
         j
     };
@@ -171,16 +178,7 @@ fn the_secant_predictor_of_the_thickness_chain_keeps_the_minimum_and_is_recorded
     // λ = 3e-6 goes 1.45e-5 → 6.6e-6 → 3e-6: the last stage has two stages before it, so the
     // secant predictor applies there. With half a step (the default) the chain reaches the same
     // certified minimum as without it; the full step lands on another one on this coarse mesh.
-    let run = |extra: &[&str], name: &str| {
-        let out = tmp(name);
-        let mut args = vec!["relax", "--lambda", "3e-6", "--resolution", "1", "--json", "--quiet", "--out", out.to_str().unwrap()];
-        args.extend_from_slice(extra);
-        let r = ridgesim(&args);
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-        let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
-        assert_eq!(j["stable"], true);
-        j
-    };
+    let run = |extra: &[&str], name: &str| certified_relax("3e-6", "1", extra, name);
     let plain = run(&["--stage-secant", "0"], "secant-0");
     let standard = run(&[], "secant-default");
     let full = run(&["--stage-secant", "1"], "secant-1");

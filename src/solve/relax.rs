@@ -242,17 +242,8 @@ impl Relaxation {
                 *a += t.secant * (*a - b);
             }
         }
-        match self.from(ridge, &q0) {
-            Ok(mut m) => {
-                m.iterations += first.iterations;
-                m.seconds += first.seconds;
-                Ok((m, Some((thick, first.q))))
-            }
-            Err(mut e) => {
-                e.add_stage(first.iterations, first.seconds);
-                Err(e)
-            }
-        }
+        let m = self.after_stage(ridge, &q0, &first)?;
+        Ok((m, Some((thick, first.q))))
     }
 
     /// Finish on `ridge` from a relaxation of `other` (same geometry, another mesh or thickness),
@@ -266,7 +257,13 @@ impl Relaxation {
                 None => return Err(e),
             },
         };
-        match self.from(ridge, &ridge.interpolate_from(other, &first.q)) {
+        self.after_stage(ridge, &ridge.interpolate_from(other, &first.q), &first)
+    }
+
+    /// Relax `ridge` from `q0`, a start made from the earlier stage `first`, whose iterations and
+    /// time are added to the result (or to the state an error carries).
+    fn after_stage(&self, ridge: &Ridge, q0: &[f64], first: &Minimized) -> Result<Minimized, MinimizeError> {
+        match self.from(ridge, q0) {
             Ok(mut m) => {
                 m.iterations += first.iterations;
                 m.seconds += first.seconds;
