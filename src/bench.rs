@@ -1,7 +1,7 @@
 //! The benchmarks behind `ridgesim bench`, each returning a typed, serialisable result: assembly
 //! timings at several thread counts ([`assembly`]), Newton against the CG / L-BFGS baselines to
 //! the same gradient norm ([`solvers`], issue 3), shift-invert normal modes against LOBPCG
-//! ([`modes`], issue 5) and Newton's LDLᵀ with AMD against nested dissection ([`factor`],
+//! ([`modes`], issue 5) and Newton's LDLᵀ in AMD against nested-dissection order ([`factor`],
 //! issue 10). Speed is measured here, not in tests (BENCHMARKS.md records the numbers).
 
 use crate::Error;
@@ -436,8 +436,8 @@ fn shift_invert_run(m: crate::modes::Modes) -> ShiftInvertRun {
 }
 
 /// Newton's factorisation of the projected Hessian at the rest guess (shifted by 1e-8 of the
-/// diagonal scale): symbolic analysis + numeric LDLᵀ with faer's AMD and with the mesh's nested
-/// dissection, alternating, `repeat` times each (at least once), medians, at each thread count.
+/// diagonal scale): symbolic analysis + numeric LDLᵀ with faer's AMD and with METIS's nested
+/// dissection (Newton's order, `solve::ordering`), alternating, `repeat` times each (at least once), medians, at each thread count.
 ///
 /// # Errors
 /// A configuration that cannot be built, a thread count of 0 (bad input), a pool that cannot
@@ -539,7 +539,7 @@ pub struct ScaleBench {
     pub hessian_nnz: usize,
     /// Threads.
     pub threads: usize,
-    /// Stored entries of Newton's LDLᵀ factor (AMD ordering), from the symbolic analysis.
+    /// Stored entries of Newton's LDLᵀ factor (nested-dissection order), from the symbolic analysis.
     pub factor_nnz: usize,
     /// Memory the numeric factorisation needs beyond what is held before it: the factor's values
     /// (8 bytes per entry), the compact copy of the matrix values and, with more than one thread,
@@ -554,7 +554,7 @@ pub struct ScaleBench {
 }
 
 /// How far one ridge scales on this machine: building the mesh and model, one energy + gradient
-/// and one energy + gradient + projected Hessian assembly, Newton's symbolic analysis (AMD) and one
+/// and one energy + gradient + projected Hessian assembly, Newton's symbolic analysis (nested dissection) and one
 /// numeric LDLᵀ of the projected Hessian at the start guess, each with its wall time and the
 /// process's peak resident memory after it. The numeric factorisation is skipped, with the
 /// reason, when the memory held before it plus what it needs (known exactly from the symbolic
@@ -563,7 +563,6 @@ pub struct ScaleBench {
 /// # Errors
 /// A configuration that cannot be built, a thread count of 0 (bad input), a factorisation failing.
 pub fn scale(config: &RidgeConfig, threads: usize, memory_budget: Option<u64>) -> Result<ScaleBench, Error> {
-    use crate::solve::ldlt::SparseLdlt;
     pooled(threads, || -> Result<ScaleBench, Error> {
         let mut stages = Vec::new();
         let mut done = |stage: &str, t: Instant| {
@@ -589,8 +588,8 @@ pub fn scale(config: &RidgeConfig, threads: usize, memory_budget: Option<u64>) -
         model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Projected);
         done("energy + gradient + Hessian", t);
         let t = Instant::now();
-        let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| Error::Failed(e.to_string()))?;
-        done("symbolic analysis (AMD)", t);
+        let mut ldlt = crate::solve::ordering::analyse(model).map_err(|e| Error::Failed(e.to_string()))?;
+        done("symbolic analysis (nested dissection)", t);
         let factor_nnz = ldlt.factor_nnz();
         // With more than one thread the tree-parallel factorisation adds its plan: a destination
         // and a source index per lower-triangle entry of the matrix (solve/supernodal.rs).

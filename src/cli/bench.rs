@@ -42,8 +42,8 @@ pub struct BenchArgs {
     #[arg(long, default_value = "plain")]
     pub metric: String,
     /// Instead of assembly: the Newton factorisation of the projected Hessian at the start guess,
-    /// symbolic analysis + numeric LDLᵀ, with faer's AMD ordering and with the mesh's nested
-    /// dissection, side by side (alternating, --repeat times each, median).
+    /// symbolic analysis + numeric LDLᵀ, with faer's AMD ordering and with METIS's nested
+    /// dissection (Newton's), side by side (alternating, --repeat times each, median).
     #[arg(long, conflicts_with_all = ["solvers", "modes"])]
     pub factor: bool,
     /// Instead of assembly: how far one mesh scales here — build, one gradient, one Hessian, the
@@ -230,7 +230,7 @@ fn print_scale(r: &ScaleBench) {
         r.ridgesim_version, r.config.lambda, r.config.resolution, r.nodes, r.dofs, r.hessian_nnz, r.threads
     );
     println!(
-        "  LDLᵀ factor (AMD): {} entries; the numeric factorisation needs {:.2} GB more{}",
+        "  LDLᵀ factor (nested dissection): {} entries; the numeric factorisation needs {:.2} GB more{}",
         r.factor_nnz,
         gb(r.factor_bytes),
         r.memory_budget_bytes.map_or(String::new(), |b| format!(" (budget for the process {:.1} GB)", gb(b)))

@@ -629,7 +629,7 @@ enum Solved {
 
 impl BranchSolver {
     fn new(model: &Model, spacing: f64, energy_scale: f64, threads: usize) -> Result<BranchSolver, crate::Error> {
-        let ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| crate::Error::Failed(e.to_string()))?;
+        let ldlt = crate::solve::ordering::analyse(model).map_err(|e| crate::Error::Failed(e.to_string()))?;
         let n = model.n_dofs();
         let par = if threads <= 1 || n < crate::modes::SEQUENTIAL_BELOW { faer::Par::Seq } else { faer::Par::rayon(threads) };
         Ok(BranchSolver {
@@ -901,7 +901,7 @@ pub fn run(config: &CylinderConfig, threads: usize, on_point: &mut dyn FnMut(&Br
     let area = cm.grid.extent[0] * cm.grid.extent[1];
     let energy_scale = 0.5 * cm.model.material.young() * classical * classical * area;
     let mut solver = BranchSolver::new(&cm.model, spacing[0].min(spacing[1]), energy_scale, threads)?;
-    let mut eigen_ldlt = SparseLdlt::analyse(cm.model.pattern().symbolic_ref()).map_err(|e| crate::Error::Failed(e.to_string()))?;
+    let mut eigen_ldlt = crate::solve::ordering::analyse(&cm.model).map_err(|e| crate::Error::Failed(e.to_string()))?;
     let mut path: Vec<BranchPoint> = Vec::new();
     let mut iterations = 0;
     let mut solve_at = |cm: &mut CylinderModel, from: &BranchPoint, strain: f64, stage: &str| -> Result<BranchPoint, crate::Error> {

@@ -7,7 +7,9 @@
 //! are exactly those eigenvalue counts.
 //!
 //! Design:
-//! * [`SparseLdlt::analyse`] runs AMD + the symbolic Cholesky once and allocates every
+//! * [`SparseLdlt::analyse`] runs AMD (or [`SparseLdlt::analyse_ordered`] takes a caller's
+//!   order: the solvers use METIS's nested dissection, `solve/ordering.rs`) + the symbolic
+//!   Cholesky once and allocates every
 //!   buffer (shifted copy of the values, the factor values, and one [`MemBuffer`] big enough
 //!   for both the numeric factorization and the solve).
 //! * [`SparseLdlt::factorize`] copies the values, adds the shift on the (precomputed)
@@ -30,7 +32,7 @@
 //!   unit-lower `L` of the diagonal block with `D` on its diagonal, i.e.
 //!   `D[start_s + k] = supernode(s).val()[(k, k)]`.
 //!
-//! Both are in the permuted (AMD) ordering, which does not matter for the sign counts.
+//! Both are in the permuted (fill-reducing) ordering, which does not matter for the sign counts.
 
 use core::fmt;
 

@@ -176,7 +176,7 @@ pub struct Workspace {
 impl Workspace {
     /// The symbolic analysis of `model`'s Hessian pattern.
     pub fn new(model: &Model) -> Result<Workspace, MinimizeError> {
-        let ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
+        let ldlt = crate::solve::ordering::analyse(model).map_err(|e| MinimizeError::Linear(e.to_string()))?;
         Ok(Workspace { ldlt, hessian: vec![0.0; model.pattern().nnz()], factored_at: None })
     }
 
@@ -435,7 +435,7 @@ pub(crate) fn partial(q: Vec<f64>, e: Energies, gn: f64, iterations: usize, star
 /// Lowest eigenvalue of the exact Hessian at q: factorise H + σI positive definite, inverse
 /// iteration for the dominant eigenvector of (H + σI)⁻¹, then the Rayleigh quotient with H.
 pub fn lowest_eigenvalue(model: &Model, q: &[f64], par: faer::Par) -> Option<f64> {
-    let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).ok()?;
+    let mut ldlt = crate::solve::ordering::analyse(model).ok()?;
     lowest_eigenvalue_with(&mut ldlt, model, q, par)
 }
 

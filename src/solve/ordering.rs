@@ -1,13 +1,24 @@
 //! Fill-reducing elimination orders for the sparse LDLᵀ factorisations of the Hessian
-//! (docs/model.md §5, §8): a geometric nested dissection of the mesh, a third faster than AMD at
-//! 10⁵ nodes with the same fill. Used by the normal modes; Newton may use it too.
+//! (docs/model.md §5, §8): METIS's nested dissection of the Hessian's node graph. On the graded
+//! ridge meshes it leaves 15–23% less fill than faer's AMD and factorises 1.2–2.3× faster at
+//! 1.4 × 10⁴ … 10⁵ nodes (BENCHMARKS.md, "Nested dissection by METIS"); Newton, the normal modes
+//! and the load paths all factorise in this order.
 
+use super::ldlt::{LdltError, SparseLdlt};
 use crate::energy::Model;
 
-/// A nested-dissection elimination order of the reduced dofs from the mesh geometry: split the
-/// nodes at the median of their material coordinate along the longer extent, the nodes of the
-/// second half coupled to the first (in the Hessian's node graph) are the separator, eliminated
-/// last; recurse on both halves down to 96 nodes. Each node's dofs stay together.
+/// The symbolic analysis of `model`'s Hessian pattern in the [`nested_dissection`] order: what
+/// every factorisation of the Hessian starts from.
+pub fn analyse(model: &Model) -> Result<SparseLdlt, LdltError> {
+    SparseLdlt::analyse_ordered(model.pattern().symbolic_ref(), Some(&nested_dissection(model)))
+}
+
+/// Serialises the calls into METIS (see [`nested_dissection`]).
+static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// A nested-dissection elimination order of the reduced dofs by METIS (`METIS_NodeND`, multilevel
+/// vertex separators; Karypis & Kumar, SIAM J. Sci. Comput. 20 (1998) 359) on the Hessian's node
+/// graph, each node weighted by its dof count; each node's dofs stay together.
 pub fn nested_dissection(model: &Model) -> Vec<usize> {
     let sheet = &model.sheet();
     let p = &model.pattern();
@@ -18,48 +29,90 @@ pub fn nested_dissection(model: &Model) -> Vec<usize> {
             node_of[sheet.dof_offset[i] + c] = i;
         }
     }
-    let mut adjacency: Vec<Vec<usize>> = vec![Vec::new(); nn];
-    for (i, a) in adjacency.iter_mut().enumerate() {
-        if sheet.dof_count[i] == 0 {
-            continue;
-        }
+    // METIS wants a graph without isolated bookkeeping: number only the nodes that carry dofs.
+    let active: Vec<usize> = (0..nn).filter(|&i| sheet.dof_count[i] > 0).collect();
+    let mut index = vec![usize::MAX; nn];
+    for (k, &i) in active.iter().enumerate() {
+        index[i] = k;
+    }
+    let mut xadj: Vec<metis_sys::idx_t> = Vec::with_capacity(active.len() + 1);
+    let mut adjncy: Vec<metis_sys::idx_t> = Vec::new();
+    let mut weight: Vec<metis_sys::idx_t> = Vec::with_capacity(active.len());
+    xadj.push(0);
+    let mut row = Vec::new();
+    for &i in &active {
         let j = sheet.dof_offset[i];
-        a.extend(p.row_idx[p.col_ptr[j]..p.col_ptr[j + 1]].iter().map(|&r| node_of[r]).filter(|&m| m != i));
-        a.sort_unstable();
-        a.dedup();
+        row.clear();
+        row.extend(p.row_idx[p.col_ptr[j]..p.col_ptr[j + 1]].iter().map(|&r| node_of[r]).filter(|&m| m != i).map(|m| index[m]));
+        row.sort_unstable();
+        row.dedup();
+        adjncy.extend(row.iter().map(|&k| k as metis_sys::idx_t));
+        xadj.push(adjncy.len() as metis_sys::idx_t);
+        weight.push(sheet.dof_count[i] as metis_sys::idx_t);
     }
-    fn dissect(nodes: &mut [usize], xy: &[[f64; 2]], adjacency: &[Vec<usize>], mark: &mut [u32], tag: &mut u32, out: &mut Vec<usize>) {
-        if nodes.len() <= 96 {
-            out.extend_from_slice(nodes);
-            return;
+    let mut n = active.len() as metis_sys::idx_t;
+    let (mut perm, mut iperm) = (vec![0 as metis_sys::idx_t; active.len()], vec![0 as metis_sys::idx_t; active.len()]);
+    // METIS draws its random numbers from one process-wide generator (GKlib's), seeded afresh at
+    // each call: two calls at once would interleave it and give orders that depend on timing
+    // (seen as two concurrent tests reaching minima that differ in the last bits). One call at a
+    // time keeps every order a function of the graph alone.
+    let _serial = METIS_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    // SAFETY: xadj/adjncy form a valid symmetric CSR graph of n vertices (the Hessian's pattern is
+    // symmetric), weight has n entries, perm/iperm n entries; METIS only reads the inputs and
+    // writes the two outputs. Null options = METIS's defaults (fixed seed).
+    let status = unsafe {
+        metis_sys::METIS_NodeND(
+            &mut n,
+            xadj.as_mut_ptr(),
+            adjncy.as_mut_ptr(),
+            weight.as_mut_ptr(),
+            std::ptr::null_mut(),
+            perm.as_mut_ptr(),
+            iperm.as_mut_ptr(),
+        )
+    };
+    assert_eq!(status, metis_sys::rstatus_et_METIS_OK, "METIS_NodeND failed");
+    perm.iter()
+        .flat_map(|&k| {
+            let i = active[k as usize];
+            (0..sheet.dof_count[i] as usize).map(move |c| sheet.dof_offset[i] + c)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{analyse, nested_dissection};
+    use crate::config::RidgeConfig;
+    use crate::solve::ldlt::SparseLdlt;
+
+    #[test]
+    fn the_nested_dissection_is_a_node_blocked_permutation_with_less_fill_than_amd() {
+        let ridge = RidgeConfig { lambda: 1e-4, resolution: 2, ..Default::default() }.build().unwrap();
+        let model = &ridge.model;
+        let order = nested_dissection(model);
+        let n = model.n_dofs();
+        let mut seen = vec![false; n];
+        for &k in &order {
+            assert!(!seen[k], "dof {k} twice");
+            seen[k] = true;
         }
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for &i in nodes.iter() {
-            for d in 0..2 {
-                lo[d] = lo[d].min(xy[i][d]);
-                hi[d] = hi[d].max(xy[i][d]);
+        assert_eq!(order.len(), n);
+        // Each node's dofs come together, in their own order.
+        let sheet = model.sheet();
+        let mut at = 0;
+        while at < n {
+            let node =
+                (0..sheet.n_nodes()).find(|&i| sheet.dof_count[i] > 0 && sheet.dof_offset[i] == order[at]).expect("a node's first dof");
+            for c in 0..sheet.dof_count[node] as usize {
+                assert_eq!(order[at + c], sheet.dof_offset[node] + c);
             }
+            at += sheet.dof_count[node] as usize;
         }
-        let axis = if hi[0] - lo[0] >= hi[1] - lo[1] { 0 } else { 1 };
-        nodes.sort_unstable_by(|&a, &b| xy[a][axis].total_cmp(&xy[b][axis]).then(a.cmp(&b)));
-        let half = nodes.len() / 2;
-        *tag += 1;
-        let left_tag = *tag;
-        for &i in &nodes[..half] {
-            mark[i] = left_tag;
-        }
-        let (mut right, mut separator) = (Vec::new(), Vec::new());
-        for &i in &nodes[half..] {
-            if adjacency[i].iter().any(|&j| mark[j] == left_tag) { separator.push(i) } else { right.push(i) }
-        }
-        let mut left = nodes[..half].to_vec();
-        dissect(&mut left, xy, adjacency, mark, tag, out);
-        dissect(&mut right, xy, adjacency, mark, tag, out);
-        out.extend_from_slice(&separator);
+        // Deterministic (METIS's fixed seed), and worth having: less fill than faer's AMD.
+        assert_eq!(order, nested_dissection(model));
+        let nd = analyse(model).unwrap().factor_nnz();
+        let amd = SparseLdlt::analyse(model.pattern().symbolic_ref()).unwrap().factor_nnz();
+        assert!(nd < amd, "nested dissection fill {nd} against AMD {amd}");
     }
-    let mut nodes: Vec<usize> = (0..nn).collect();
-    let mut order_nodes = Vec::with_capacity(nn);
-    let (mut mark, mut tag) = (vec![0u32; nn], 0u32);
-    dissect(&mut nodes, &sheet.mesh.material, &adjacency, &mut mark, &mut tag, &mut order_nodes);
-    order_nodes.iter().flat_map(|&i| (0..sheet.dof_count[i] as usize).map(move |c| sheet.dof_offset[i] + c)).collect()
 }

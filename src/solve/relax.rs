@@ -12,7 +12,7 @@
 //! # Ok::<(), ridgesim::Error>(())
 //! ```
 
-use super::ldlt::{LdltError, SparseLdlt};
+use super::ldlt::LdltError;
 use super::{Method, MinimizeError, Minimized, SolveSettings, StopReason};
 use crate::config::{Ridge, RidgeConfig};
 use crate::energy::HessianKind;
@@ -303,7 +303,7 @@ pub fn certify(ridge: &Ridge, mut m: Minimized, par: faer::Par) -> Result<Minimi
     let mut g = vec![0.0; model.n_dofs()];
     let mut h = vec![0.0; model.pattern().nnz()];
     model.energy_gradient_hessian(&m.q, &mut g, &mut h, HessianKind::Exact);
-    let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
+    let mut ldlt = crate::solve::ordering::analyse(model).map_err(|e| MinimizeError::Linear(e.to_string()))?;
     match ldlt.factorize(model.pattern().matrix_ref(&h), 0.0, par) {
         Ok(inertia) => {
             m.stable = inertia.negative == 0 && inertia.zero == 0;

@@ -114,7 +114,7 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, tr: &TrustS
     if !e.total.is_finite() {
         return Err(MinimizeError::NonFinite { iteration: 0, energies: e });
     }
-    let mut ldlt = SparseLdlt::analyse(model.pattern().symbolic_ref()).map_err(|e| MinimizeError::Linear(e.to_string()))?;
+    let mut ldlt = crate::solve::ordering::analyse(model).map_err(|e| MinimizeError::Linear(e.to_string()))?;
     let g0 = norm(&g).max(1e-300);
     let mut radius = f64::NAN;
     let mut history = Vec::new();
