@@ -376,11 +376,11 @@ pub fn modes(config: &RidgeConfig, count: usize, metric: Metric, time_limit: f64
     let order = nested_dissection(model);
     let ordering_s = t.elapsed().as_secs_f64();
     let failed = |e: crate::modes::ModeError| Error::Failed(e.to_string());
-    let si = lowest_modes_ordered(h.as_ref(), mass.as_deref(), Some(&order), &base).map_err(failed)?;
-    let block = lowest_modes_ordered(h.as_ref(), mass.as_deref(), Some(&order), &ModeSettings { method: EigenMethod::Block, ..base })
+    let si = lowest_modes_ordered(h.as_ref(), mass.as_deref(), order.as_deref(), &base).map_err(failed)?;
+    let block = lowest_modes_ordered(h.as_ref(), mass.as_deref(), order.as_deref(), &ModeSettings { method: EigenMethod::Block, ..base })
         .map_err(failed)?;
     let lob_settings = ModeSettings { method: EigenMethod::Lobpcg, tolerance: 1e-6, time_limit, ..base };
-    let lob = lowest_modes_ordered(h.as_ref(), mass.as_deref(), Some(&order), &lob_settings).map_err(failed)?;
+    let lob = lowest_modes_ordered(h.as_ref(), mass.as_deref(), order.as_deref(), &lob_settings).map_err(failed)?;
     let max_error = lob.eigenvalues.iter().zip(&si.eigenvalues).map(|(a, b)| (a - b).abs() / b.abs()).fold(0.0, f64::max);
     let t6 = time_to_accuracy(&lob.history, &si.eigenvalues, 1e-6);
     let t3 = time_to_accuracy(&lob.history, &si.eigenvalues, 1e-3);
@@ -463,7 +463,7 @@ pub fn factor(config: &RidgeConfig, threads: &[usize], repeat: usize) -> Result<
             for _ in 0..repeat.max(1) {
                 for (k, nd) in [false, true].into_iter().enumerate() {
                     let t = Instant::now();
-                    let order = nd.then(|| nested_dissection(model));
+                    let order = if nd { nested_dissection(model) } else { None };
                     let mut ldlt = SparseLdlt::analyse_ordered(model.pattern().symbolic_ref(), order.as_deref()).map_err(fail)?;
                     t_analyse[k].push(t.elapsed().as_secs_f64());
                     let t = Instant::now();

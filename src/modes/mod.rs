@@ -363,7 +363,7 @@ pub fn lowest_modes(model: &Model, q: &[f64], settings: &ModeSettings) -> Result
     let h = model.hessian(q, HessianKind::Exact);
     let mass = (settings.metric == Metric::Mass).then(|| dof_mass(model));
     let order = nested_dissection(model);
-    lowest_modes_ordered(h.as_ref(), mass.as_deref(), Some(&order), settings)
+    lowest_modes_ordered(h.as_ref(), mass.as_deref(), order.as_deref(), settings)
 }
 
 /// The k lowest eigenpairs of a symmetric sparse matrix (both triangles stored, diagonal

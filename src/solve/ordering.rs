@@ -7,10 +7,10 @@
 use super::ldlt::{LdltError, SparseLdlt};
 use crate::energy::Model;
 
-/// The symbolic analysis of `model`'s Hessian pattern in the [`nested_dissection`] order: what
-/// every factorisation of the Hessian starts from.
+/// The symbolic analysis of `model`'s Hessian pattern in the [`nested_dissection`] order (faer's
+/// AMD where METIS cannot order the graph): what every factorisation of the Hessian starts from.
 pub fn analyse(model: &Model) -> Result<SparseLdlt, LdltError> {
-    SparseLdlt::analyse_ordered(model.pattern().symbolic_ref(), Some(&nested_dissection(model)))
+    SparseLdlt::analyse_ordered(model.pattern().symbolic_ref(), nested_dissection(model).as_deref())
 }
 
 /// Serialises the calls into METIS (see [`nested_dissection`]).
@@ -18,8 +18,10 @@ static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// A nested-dissection elimination order of the reduced dofs by METIS (`METIS_NodeND`, multilevel
 /// vertex separators; Karypis & Kumar, SIAM J. Sci. Comput. 20 (1998) 359) on the Hessian's node
-/// graph, each node weighted by its dof count; each node's dofs stay together.
-pub fn nested_dissection(model: &Model) -> Vec<usize> {
+/// graph, each node weighted by its dof count; each node's dofs stay together. None when METIS
+/// cannot order it (a graph too large for its 32-bit indices, or a METIS error such as running
+/// out of memory): the caller falls back to AMD.
+pub fn nested_dissection(model: &Model) -> Option<Vec<usize>> {
     let sheet = &model.sheet();
     let p = &model.pattern();
     let nn = sheet.n_nodes();
@@ -31,6 +33,9 @@ pub fn nested_dissection(model: &Model) -> Vec<usize> {
     }
     // METIS wants a graph without isolated bookkeeping: number only the nodes that carry dofs.
     let active: Vec<usize> = (0..nn).filter(|&i| sheet.dof_count[i] > 0).collect();
+    if active.is_empty() {
+        return Some(Vec::new());
+    }
     let mut index = vec![usize::MAX; nn];
     for (k, &i) in active.iter().enumerate() {
         index[i] = k;
@@ -47,10 +52,10 @@ pub fn nested_dissection(model: &Model) -> Vec<usize> {
         row.sort_unstable();
         row.dedup();
         adjncy.extend(row.iter().map(|&k| k as metis_sys::idx_t));
-        xadj.push(adjncy.len() as metis_sys::idx_t);
+        xadj.push(metis_sys::idx_t::try_from(adjncy.len()).ok()?);
         weight.push(sheet.dof_count[i] as metis_sys::idx_t);
     }
-    let mut n = active.len() as metis_sys::idx_t;
+    let mut n = metis_sys::idx_t::try_from(active.len()).ok()?;
     let (mut perm, mut iperm) = (vec![0 as metis_sys::idx_t; active.len()], vec![0 as metis_sys::idx_t; active.len()]);
     // METIS draws its random numbers from one process-wide generator (GKlib's), seeded afresh at
     // each call: two calls at once would interleave it and give orders that depend on timing
@@ -71,13 +76,17 @@ pub fn nested_dissection(model: &Model) -> Vec<usize> {
             iperm.as_mut_ptr(),
         )
     };
-    assert_eq!(status, metis_sys::rstatus_et_METIS_OK, "METIS_NodeND failed");
-    perm.iter()
-        .flat_map(|&k| {
-            let i = active[k as usize];
-            (0..sheet.dof_count[i] as usize).map(move |c| sheet.dof_offset[i] + c)
-        })
-        .collect()
+    if status != metis_sys::rstatus_et_METIS_OK {
+        return None;
+    }
+    Some(
+        perm.iter()
+            .flat_map(|&k| {
+                let i = active[k as usize];
+                (0..sheet.dof_count[i] as usize).map(move |c| sheet.dof_offset[i] + c)
+            })
+            .collect(),
+    )
 }
 
 #[cfg(test)]
@@ -90,7 +99,7 @@ mod tests {
     fn the_nested_dissection_is_a_node_blocked_permutation_with_less_fill_than_amd() {
         let ridge = RidgeConfig { lambda: 1e-4, resolution: 2, ..Default::default() }.build().unwrap();
         let model = &ridge.model;
-        let order = nested_dissection(model);
+        let order = nested_dissection(model).expect("METIS orders a small graph");
         let n = model.n_dofs();
         let mut seen = vec![false; n];
         for &k in &order {
@@ -110,7 +119,7 @@ mod tests {
             at += sheet.dof_count[node] as usize;
         }
         // Deterministic (METIS's fixed seed), and worth having: less fill than faer's AMD.
-        assert_eq!(order, nested_dissection(model));
+        assert_eq!(Some(order), nested_dissection(model));
         let nd = analyse(model).unwrap().factor_nnz();
         let amd = SparseLdlt::analyse(model.pattern().symbolic_ref()).unwrap().factor_nnz();
         assert!(nd < amd, "nested dissection fill {nd} against AMD {amd}");
