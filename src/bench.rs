@@ -194,7 +194,7 @@ pub struct FactorTiming {
     pub threads: usize,
     /// faer's approximate minimum degree.
     pub amd: OrderingTiming,
-    /// The mesh's nested dissection.
+    /// METIS's nested dissection of the node graph (Newton's order).
     pub nested_dissection: OrderingTiming,
 }
 
@@ -349,7 +349,7 @@ pub fn solvers(config: &RidgeConfig, baselines: &[Method], time_limit: f64) -> R
 
 /// Relax with Newton, then the `count` lowest normal modes of the exact Hessian there by
 /// shift-invert Krylov–Schur and by Jacobi-preconditioned block LOBPCG (tolerance 1e-6, up to
-/// `time_limit` seconds), both with the mesh's nested-dissection ordering; LOBPCG's times to
+/// `time_limit` seconds), both in the nested-dissection order (METIS); LOBPCG's times to
 /// 1e-3 and 1e-6 of shift-invert's eigenvalues come from its history.
 ///
 /// # Errors
