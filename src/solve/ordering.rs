@@ -1,5 +1,5 @@
 //! Fill-reducing elimination orders for the sparse LDLᵀ factorisations of the Hessian
-//! (docs/model.md §5, §8): METIS's nested dissection of the Hessian's node graph. On the graded
+//! (docs/model.md §5, "Linear algebra"): METIS's nested dissection of the Hessian's node graph. On the graded
 //! ridge meshes it leaves 15–23% less fill than faer's AMD and factorises 1.2–2.3× faster at
 //! 1.4 × 10⁴ … 10⁵ nodes (BENCHMARKS.md, "Nested dissection by METIS"); Newton, the normal modes
 //! and the load paths all factorise in this order.
@@ -31,7 +31,8 @@ pub fn nested_dissection(model: &Model) -> Option<Vec<usize>> {
             node_of[sheet.dof_offset[i] + c] = i;
         }
     }
-    // METIS wants a graph without isolated bookkeeping: number only the nodes that carry dofs.
+    // The graph's vertices are the nodes that carry dofs (a node fixed by its mirror planes has no
+    // column), numbered consecutively.
     let active: Vec<usize> = (0..nn).filter(|&i| sheet.dof_count[i] > 0).collect();
     if active.is_empty() {
         return Some(Vec::new());
