@@ -156,8 +156,9 @@ fn the_continuation_options_are_applied_and_recorded() {
     // --chain-resolution runs the whole thickness chain (the target λ included) on that
     // resolution and finishes on the target mesh; --stage-mesh and --lambda-step shape the chain.
     // Each result is certified and records the strategy that made it. A chain on resolution 1 is
-    // too coarse at λ = 7e-6: it lands on the higher certified state (E ≈ 53.1, as the direct
-    // start on resolution 1 does) — the option is a trade the user makes, not the default.
+    // coarse at λ = 7e-6: with the displacement tangent it lands on the higher certified state
+    // (E ≈ 53.1, as the direct start on resolution 1 does); the mixed tangent (the default)
+    // stays on the lower one (measured 43.25297 against 43.25282 staged: a neighbouring minimum).
     let run = |extra: &[&str], name: &str| {
         let j = certified_relax("7e-6", "2", extra, name);
         assert_eq!(j["resolution"], 2);
@@ -165,12 +166,17 @@ fn the_continuation_options_are_applied_and_recorded() {
     };
     let chained = run(&["--chain-resolution", "1"], "chain-1");
     assert_eq!(chained["solver"]["continuation"]["chain_resolution"], 1);
+    assert_eq!(chained["solver"]["settings"]["tangent"], "mixed");
+    let chained_displacement = run(&["--chain-resolution", "1", "--tangent", "displacement"], "chain-1-displacement");
+    assert_eq!(chained_displacement["solver"]["settings"]["tangent"], "displacement");
     let staged = run(&["--stage-mesh", "default", "--lambda-step", "3"], "stage-default");
     assert_eq!(staged["solver"]["continuation"]["stage_mesh"], "default");
     assert_eq!(staged["solver"]["continuation"]["thickness"]["step"], 3.0);
     assert!(staged["solver"]["continuation"]["chain_resolution"].is_null());
-    let (e_chain, e_staged) = (chained["energy"]["total"].as_f64().unwrap(), staged["energy"]["total"].as_f64().unwrap());
-    assert!(e_staged < 45.0 && e_chain > 1.1 * e_staged, "chain {e_chain} vs staged {e_staged}");
+    let e = |j: &serde_json::Value| j["energy"]["total"].as_f64().unwrap();
+    let (e_chain, e_chain_displacement, e_staged) = (e(&chained), e(&chained_displacement), e(&staged));
+    assert!(e_staged < 45.0 && e_chain_displacement > 1.1 * e_staged, "chain {e_chain_displacement} vs staged {e_staged}");
+    assert!((e_chain - e_staged).abs() < 1e-4 * e_staged, "mixed chain {e_chain} vs staged {e_staged}");
 }
 
 #[test]

@@ -152,3 +152,86 @@ fn projected_hessian_is_positive_semidefinite() {
     let max = ev.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(ev.iter().all(|&v| v > -1e-10 * max), "min eigenvalue {}", ev[0]);
 }
+
+/// The mixed Newton tangent (docs/model.md §5) built from the iterate's own stresses is the
+/// Hessian itself, bit for bit, in both kinds; and it is affine in the stresses given.
+#[test]
+fn the_mixed_tangent_with_the_iterates_own_stress_is_the_hessian() {
+    let model = ridge_model(1e-2, 108.0, Flanks::Short, 1);
+    let q = perturbed(&model, 5e-3, 21);
+    let n = model.n_dofs();
+    let nnz = model.pattern().nnz();
+    let own = model.stresses(&q);
+    for kind in [HessianKind::Exact, HessianKind::Projected] {
+        let (mut g0, mut g1) = (vec![0.0; n], vec![0.0; n]);
+        let (mut h0, mut h1) = (vec![0.0; nnz], vec![0.0; nnz]);
+        let e0 = model.energy_gradient_hessian(&q, &mut g0, &mut h0, kind);
+        let e1 = model.energy_gradient_hessian_mixed(&q, &mut g1, &mut h1, kind, &own);
+        assert_eq!(e0, e1);
+        assert_eq!(g0, g1);
+        assert_eq!(h0, h1, "{kind:?}");
+    }
+    // Exact kind: H(σ) is affine in σ (only the geometric term sees it), and the energy and
+    // gradient do not depend on it at all.
+    let mut rng = Rng(5);
+    let other: Vec<[[f64; 2]; 2]> = own
+        .iter()
+        .map(|s| {
+            let b = rng.uniform() * s[0][1];
+            [[-2.0 * s[0][0] + rng.uniform(), b], [b, 3.0 * s[1][1]]]
+        })
+        .collect();
+    let mid: Vec<[[f64; 2]; 2]> = own.iter().zip(&other).map(|(a, b)| [0, 1].map(|i| [0, 1].map(|j| 0.5 * (a[i][j] + b[i][j])))).collect();
+    let hess = |s: &[[[f64; 2]; 2]]| {
+        let (mut g, mut h) = (vec![0.0; n], vec![0.0; nnz]);
+        model.energy_gradient_hessian_mixed(&q, &mut g, &mut h, HessianKind::Exact, s);
+        (g, h)
+    };
+    let ((ga, ha), (gb, hb), (gm, hm)) = (hess(&own), hess(&other), hess(&mid));
+    assert_eq!(ga, gb);
+    assert_eq!(ga, gm);
+    let scale = ha.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let worst = (0..nnz).map(|k| (ha[k] + hb[k] - 2.0 * hm[k]).abs()).fold(0.0, f64::max);
+    assert!(worst <= 1e-12 * scale, "not affine in the stress: {worst:e} (scale {scale:e})");
+    assert!(ha.iter().zip(&hb).any(|(a, b)| (a - b).abs() > 1e-6 * scale), "the given stress was ignored");
+    // Projected kind with compressive stresses: still positive semi-definite.
+    let compressive: Vec<[[f64; 2]; 2]> = own.iter().map(|s| [[-s[0][0].abs() - 1.0, 0.3], [0.3, s[1][1]]]).collect();
+    let (mut g, mut h) = (vec![0.0; n], vec![0.0; nnz]);
+    model.energy_gradient_hessian_mixed(&q, &mut g, &mut h, HessianKind::Projected, &compressive);
+    let ev = model.pattern().matrix(h).to_dense().self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+    let max = ev.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(ev.iter().all(|&v| v > -1e-10 * max), "min eigenvalue {}", ev[0]);
+}
+
+/// The mixed Newton's stress update is the stress of the strain linearised along the step: it
+/// agrees with the stress at q + t·d to O(t²), and is the stress at q for t = 0.
+#[test]
+fn the_linearised_stress_is_first_order_accurate() {
+    let model = ridge_model(1e-2, 90.0, Flanks::Long, 1);
+    let q = perturbed(&model, 5e-3, 31);
+    let d = perturbed(&model, 1.0, 37);
+    let s0 = model.stresses(&q);
+    assert_eq!(model.linearized_stresses(&q, &vec![0.0; model.n_dofs()]), s0);
+    let error = |t: f64| {
+        let step: Vec<f64> = d.iter().map(|x| t * x).collect();
+        let moved: Vec<f64> = q.iter().zip(&step).map(|(a, b)| a + b).collect();
+        let exact = model.stresses(&moved);
+        let lin = model.linearized_stresses(&q, &step);
+        let mut worst = 0.0f64;
+        let mut change = 0.0f64;
+        for t in 0..exact.len() {
+            for i in 0..2 {
+                for j in 0..2 {
+                    worst = worst.max((exact[t][i][j] - lin[t][i][j]).abs());
+                    change = change.max((exact[t][i][j] - s0[t][i][j]).abs());
+                }
+            }
+        }
+        (worst, change)
+    };
+    let (e1, c1) = error(1e-5);
+    let (e2, _) = error(5e-6);
+    assert!(c1 > 100.0 * e1, "the linearisation misses the first-order change: error {e1:e}, change {c1:e}");
+    let ratio = e1 / e2;
+    assert!((3.5..4.5).contains(&ratio), "error not O(t²): ratio {ratio}");
+}

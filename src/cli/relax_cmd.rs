@@ -4,7 +4,7 @@ use super::{CliError, RidgeArgs, ThreadArgs, input, print_json, requires};
 use crate::experiment::relax::RelaxSummary;
 use crate::experiment::sweep::{self, SweepEvent, SweepSummary};
 use crate::solve::relax::{Continuation, Relaxation, StageMesh, Start, ThicknessContinuation};
-use crate::solve::{Method, SolveSettings};
+use crate::solve::{Method, SolveSettings, Tangent};
 use std::path::PathBuf;
 
 /// The paper's λ list, then two thinner sheets.
@@ -62,6 +62,12 @@ pub struct RelaxArgs {
     /// that minimum (cheaper; at λ = 1e-6 it reaches another certified minimum, 9e-9 lower).
     #[arg(long, value_name = "N", conflicts_with_all = ["no_continuation", "from"], value_parser = clap::value_parser!(u32).range(1..=64))]
     pub chain_resolution: Option<u32>,
+    /// Newton's projected-phase tangent: mixed (a membrane stress per triangle advanced by each
+    /// step's linearised strain; about half the projected steps on thin sheets) or displacement
+    /// (the iterate's own stress, as in ridgesim ≤ 0.2.0; at λ = 1e-6 it rests on another
+    /// certified minimum, 1.1e-8 higher).
+    #[arg(long, value_enum, default_value_t = Tangent::Mixed)]
+    pub tangent: Tangent,
     /// Output directory: summary.json and sheet.vtu (with --sweep: sweep.csv and sweep.json).
     #[arg(long, default_value = "out/relax")]
     pub out: PathBuf,
@@ -104,6 +110,7 @@ impl RelaxArgs {
             time_limit: self.time_limit,
             progress: super::show_progress(self.quiet, self.json),
             threads: self.threads.count(),
+            tangent: self.tangent,
         };
         let continuation = if self.no_continuation {
             Continuation::NONE

@@ -214,15 +214,16 @@ impl Model {
     }
 
     /// Energy, gradient and Hessian of one element in stencil-point coordinates.
-    fn element(&self, t: usize, x: &[Vec3], kind: HessianKind) -> ElementOut {
+    fn element(&self, t: usize, x: &[Vec3], kind: HessianKind, geo_stress: Option<&[[f64; 2]; 2]>) -> ElementOut {
         let (own, opp) = self.own_and_opposite(t, x);
-        let s = stretch::evaluate(
+        let s = stretch::evaluate_mixed(
             self.stretch_params(t),
             &self.sheet.stretch[t].beta,
             self.metric(t),
             &own,
             true,
             kind == HessianKind::Projected,
+            geo_stress,
         );
         let mut b =
             bend::evaluate(self.bend_params(t), &self.sheet.bend[t].fit, &self.curvature0(t), &own, &opp, true, kind == HessianKind::Exact);
@@ -254,12 +255,56 @@ impl Model {
 
     /// Energy terms and the gradient with respect to q (written into `grad`).
     pub fn energy_gradient(&self, q: &[f64], grad: &mut [f64]) -> Energies {
-        self.assemble(q, grad, None, HessianKind::Exact)
+        self.assemble(q, grad, None, HessianKind::Exact, None)
     }
 
     /// Energy, gradient and Hessian values (in the order of `self.pattern`).
     pub fn energy_gradient_hessian(&self, q: &[f64], grad: &mut [f64], hess: &mut [f64], kind: HessianKind) -> Energies {
-        self.assemble(q, grad, Some(hess), kind)
+        self.assemble(q, grad, Some(hess), kind, None)
+    }
+
+    /// [`Model::energy_gradient_hessian`] with the stretching geometric term built from the
+    /// given per-triangle stresses (the mixed Newton tangent, docs/model.md §5).
+    pub fn energy_gradient_hessian_mixed(
+        &self,
+        q: &[f64],
+        grad: &mut [f64],
+        hess: &mut [f64],
+        kind: HessianKind,
+        stress: &[[[f64; 2]; 2]],
+    ) -> Energies {
+        assert_eq!(stress.len(), self.sheet.mesh.triangles.len());
+        self.assemble(q, grad, Some(hess), kind, Some(stress))
+    }
+
+    /// Each triangle's stretching stress at q.
+    pub fn stresses(&self, q: &[f64]) -> Vec<[[f64; 2]; 2]> {
+        let x = self.sheet.positions(q);
+        (0..self.sheet.mesh.triangles.len())
+            .into_par_iter()
+            .map(|t| {
+                let own = self.own_and_opposite(t, &x).0;
+                stretch::stress_at(self.stretch_params(t), &self.sheet.stretch[t].beta, self.metric(t), &own)
+            })
+            .collect()
+    }
+
+    /// Each triangle's stress of the strain linearised at q along the step d (reduced
+    /// coordinates): the mixed Newton's stress update.
+    pub fn linearized_stresses(&self, q: &[f64], d: &[f64]) -> Vec<[[f64; 2]; 2]> {
+        let x = self.sheet.positions(q);
+        let qd: Vec<f64> = q.iter().zip(d).map(|(a, b)| a + b).collect();
+        let xd = self.sheet.positions(&qd);
+        let dx: Vec<Vec3> = xd.iter().zip(&x).map(|(a, b)| crate::vec3::sub(*a, *b)).collect();
+        (0..self.sheet.mesh.triangles.len())
+            .into_par_iter()
+            .map(|t| {
+                let tri = self.sheet.mesh.triangles[t];
+                let own = tri.map(|i| x[i]);
+                let dr = tri.map(|i| dx[i]);
+                stretch::linearized_stress(self.stretch_params(t), &self.sheet.stretch[t].beta, self.metric(t), &own, &dr)
+            })
+            .collect()
     }
 
     /// Hessian as a faer sparse matrix (both triangles stored).
@@ -270,7 +315,14 @@ impl Model {
         self.pattern.matrix(h)
     }
 
-    fn assemble(&self, q: &[f64], grad: &mut [f64], hess: Option<&mut [f64]>, kind: HessianKind) -> Energies {
+    fn assemble(
+        &self,
+        q: &[f64],
+        grad: &mut [f64],
+        hess: Option<&mut [f64]>,
+        kind: HessianKind,
+        geo_stress: Option<&[[[f64; 2]; 2]]>,
+    ) -> Energies {
         assert_eq!(grad.len(), self.n_dofs());
         let x = self.sheet.positions(q);
         grad.iter_mut().for_each(|g| *g = 0.0);
@@ -296,7 +348,7 @@ impl Model {
                 // write disjoint gradient entries and disjoint Hessian columns; element t alone
                 // writes energy slots 2t and 2t + 1.
                 let (eb, es) = if want_h {
-                    let out = self.element(t, &x, kind);
+                    let out = self.element(t, &x, kind, geo_stress.map(|s| &s[t]));
                     unsafe { self.pattern.scatter(&self.sheet, t, &out.grad, Some(&out.hess), &grad_slice, hess_slice.as_ref()) };
                     (out.bending, out.stretching)
                 } else {

@@ -96,6 +96,45 @@ pub fn evaluate(
     want_hessian: bool,
     project: bool,
 ) -> StretchOut {
+    evaluate_mixed(p, beta, gbar, r, want_hessian, project, None)
+}
+
+/// The stress S = ∂W/∂ε of the element (symmetric 2×2, in the units of [`evaluate`]'s geometric
+/// term).
+pub fn stress_at(p: StretchParams, beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r: &[Vec3; 3]) -> [[f64; 2]; 2] {
+    stress(p, &strain(beta, gbar, r).1)
+}
+
+/// The stress of the strain linearised about r along the displacement dr:
+/// S(ε(r) + Dε(r)[dr]) (W is quadratic in ε, so S is linear in it).
+pub fn linearized_stress(p: StretchParams, beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r: &[Vec3; 3], dr: &[Vec3; 3]) -> [[f64; 2]; 2] {
+    let (f, mut e) = strain(beta, gbar, r);
+    let mut df = [[0.0; 3]; 2];
+    for a in 0..3 {
+        for j in 0..2 {
+            df[j] = add(df[j], scale(beta[a][j], dr[a]));
+        }
+    }
+    for i in 0..2 {
+        for j in 0..2 {
+            e[i][j] += 0.5 * (dot(f[i], df[j]) + dot(f[j], df[i]));
+        }
+    }
+    stress(p, &e)
+}
+
+/// [`evaluate`] with the geometric term's stress given (`geo_stress`) instead of the element's
+/// own: the mixed (Hellinger–Reissner) Newton tangent, whose stress is an unknown of its own
+/// (docs/model.md §5). The energy and gradient are the element's own either way.
+pub fn evaluate_mixed(
+    p: StretchParams,
+    beta: &[[f64; 2]; 3],
+    gbar: &[[f64; 2]; 2],
+    r: &[Vec3; 3],
+    want_hessian: bool,
+    project: bool,
+    geo_stress: Option<&[[f64; 2]; 2]>,
+) -> StretchOut {
     let (f, e) = strain(beta, gbar, r);
     let nu = p.nu;
     let c = p.weight;
@@ -103,7 +142,8 @@ pub fn evaluate(
     let grad = gradient_from_stress(beta, &f, &s);
     let mut hess = [[ZERO3; 3]; 3];
     if want_hessian {
-        let sg = if project { positive_part(s) } else { s };
+        let s_geo = geo_stress.copied().unwrap_or(s);
+        let sg = if project { positive_part(s_geo) } else { s_geo };
         // D^a_ij = ½(β_ai f_j + β_aj f_i) = ∂ε_ij/∂r_a.
         let mut d = [[[[0.0; 3]; 2]; 2]; 3];
         for a in 0..3 {

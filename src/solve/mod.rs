@@ -41,6 +41,27 @@ impl std::str::FromStr for Method {
     }
 }
 
+/// Newton's projected-phase tangent: where the stretching term's geometric stiffness gets its
+/// stress (docs/model.md §5).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Tangent {
+    /// A membrane stress of its own per triangle, advanced by each step's linearised strain (the
+    /// mixed, Hellinger–Reissner Newton of Magisano, Leonetti & Garcea, CMAME 2017): thin sheets
+    /// take about half the projected steps.
+    #[default]
+    Mixed,
+    /// The iterate's own stress: the plain projected Hessian (ridgesim ≤ 0.2.0).
+    Displacement,
+}
+
+impl Tangent {
+    /// What a record written before the option existed used.
+    fn before_0_3() -> Tangent {
+        Tangent::Displacement
+    }
+}
+
 /// Settings common to all minimisers.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SolveSettings {
@@ -54,11 +75,22 @@ pub struct SolveSettings {
     pub progress: bool,
     /// Wall-clock limit in seconds (0 = none).
     pub time_limit: f64,
+    /// Newton's projected-phase tangent (Newton only; absent in records written before 0.3.0:
+    /// displacement, the tangent of then).
+    #[serde(default = "Tangent::before_0_3")]
+    pub tangent: Tangent,
 }
 
 impl Default for SolveSettings {
     fn default() -> Self {
-        SolveSettings { tolerance: 1e-7, max_iterations: 500, threads: rayon::current_num_threads(), progress: false, time_limit: 0.0 }
+        SolveSettings {
+            tolerance: 1e-7,
+            max_iterations: 500,
+            threads: rayon::current_num_threads(),
+            progress: false,
+            time_limit: 0.0,
+            tangent: Tangent::Mixed,
+        }
     }
 }
 

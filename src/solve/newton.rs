@@ -1,7 +1,9 @@
 //! Certified Newton minimiser on the reduced coordinates (docs/model.md §5).
 //!
 //! Phase 1, projected Newton: every element Hessian made positive semi-definite
-//! ([`HessianKind::Projected`]), Armijo backtracking; robust from the sharp fold. Phase 2, once
+//! ([`HessianKind::Projected`]), Armijo backtracking; robust from the sharp fold. By default its
+//! stretching geometric stiffness is built from a membrane stress of its own per triangle,
+//! advanced by each step's linearised strain ([`Tangent::Mixed`], docs/model.md §5). Phase 2, once
 //! the Newton decrement is small: the exact Hessian with a diagonal shift raised until LDLᵀ has
 //! no negative pivot. The sparse symbolic analysis is done once. At the end the state is
 //! certified: gradient norm below tolerance AND the exact Hessian's inertia has no negative
@@ -9,7 +11,7 @@
 //! its negative mode and the iteration goes on.
 
 use super::ldlt::{Inertia, LdltError, SparseLdlt};
-use super::{IterationRecord, MinimizeError, Minimized, SolveSettings, StopReason, dot, norm};
+use super::{IterationRecord, MinimizeError, Minimized, SolveSettings, StopReason, Tangent, dot, norm};
 use crate::energy::{Energies, HessianKind, Model};
 use std::time::Instant;
 
@@ -240,6 +242,10 @@ pub fn minimize_in(
     // Wall time spent in assembly, factorisation and line search (reported with progress).
     let mut clock = [0.0f64; 3];
     let mut iterations_done = 0;
+    // The mixed tangent's membrane stresses, one per triangle (projected phase only; None: the
+    // displacement Hessian).
+    let mixed = settings.tangent == Tangent::Mixed;
+    let mut stresses = mixed.then(|| model.stresses(&q));
     for iteration in 0..=settings.max_iterations {
         iterations_done = iteration;
         let gn = norm(&g);
@@ -277,6 +283,7 @@ pub fn minimize_in(
                 Certificate::Escaped(next) => {
                     q = next;
                     e = model.energy_gradient(&q, &mut g);
+                    stresses = mixed.then(|| model.stresses(&q));
                     exact = false;
                     at_roundoff = false;
                     continue;
@@ -329,7 +336,10 @@ pub fn minimize_in(
         }
         if !factored {
             let t = Instant::now();
-            model.energy_gradient_hessian(&q, &mut g, h, HessianKind::Projected);
+            match &stresses {
+                Some(s) => model.energy_gradient_hessian_mixed(&q, &mut g, h, HessianKind::Projected, s),
+                None => model.energy_gradient_hessian(&q, &mut g, h, HessianKind::Projected),
+            };
             let scale = diagonal_scale(model, h);
             let t1 = Instant::now();
             used_shift = factorize_positive(ldlt, model, h, 0.0, f64::INFINITY, scale, par)?
@@ -380,6 +390,20 @@ pub fn minimize_in(
             });
         };
         clock[2] += t_search.elapsed().as_secs_f64();
+        if let Some(s) = stresses.as_mut() {
+            // The mixed Newton's stress step, scaled by the line search like the displacement
+            // step: N ← N + α (S(ε(q) + Dε(q)[d]) − N). The stress of the linearised strain
+            // carries none of the O(|d|²) strain of the straight step, which the iterate's own
+            // stress would feed back into the next tangent (docs/model.md §5).
+            let linearized = model.linearized_stresses(&q, &d);
+            for (n, l) in s.iter_mut().zip(&linearized) {
+                for i in 0..2 {
+                    for j in 0..2 {
+                        n[i][j] += alpha * (l[i][j] - n[i][j]);
+                    }
+                }
+            }
+        }
         last_change = et.total - e.total;
         std::mem::swap(&mut q, &mut trial);
         std::mem::swap(&mut g, &mut g_trial);
@@ -389,6 +413,10 @@ pub fn minimize_in(
         if !exact && decrement < newton.switch_decrement * e.total.abs().max(1e-300) && alpha == 1.0 {
             exact = true;
             shift = 0.0;
+            // The exact phase uses the true Hessian (measured: the mixed tangent there needs
+            // α ≈ 1/32 steps in the thickness stages), so its last factorisation is the
+            // certificate's matrix as before.
+            stresses = None;
         }
     }
     let gn = norm(&g);

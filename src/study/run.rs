@@ -25,6 +25,7 @@ pub fn solve_settings(config: &CaseConfig, threads: usize) -> SolveSettings {
         threads,
         progress: false,
         time_limit: 0.0,
+        tangent: crate::solve::Tangent::Mixed,
     }
 }
 
