@@ -8,7 +8,7 @@ use crate::config::Ridge;
 use crate::energy::{Energies, TipLoad};
 use crate::error::{ErrorClass, InputError};
 use crate::observe::{RidgeProfile, ridge_profile};
-use crate::solve::{MinimizeError, Minimized, SolveSettings, newton};
+use crate::solve::{MinimizeError, Minimized, SolveSettings, Tangent, newton};
 
 /// Load-path settings.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -280,7 +280,8 @@ pub fn imperfection(ridge: &Ridge, amplitude: f64, seed: u64) -> Vec<f64> {
 pub struct LoadRun<'a> {
     /// The ridge; its model's tip load is set to each load in turn.
     pub ridge: &'a mut Ridge,
-    /// Settings of each equilibrium solve.
+    /// Settings of each equilibrium solve (but its `tangent`: a load path always takes the
+    /// displacement tangent, see [`LoadRun::minimize`]).
     pub solve: SolveSettings,
     /// Load-path settings.
     pub load: LoadSettings,
@@ -343,13 +344,19 @@ impl LoadRun<'_> {
         }
     }
 
-    /// One Newton solve at the current load, in the path's workspace.
+    /// One Newton solve at the current load, in the path's workspace. Always with the
+    /// displacement tangent (docs/model.md §5): each load step starts next to its equilibrium,
+    /// so the mixed tangent saves little there (measured: `buckle --lambda 1e-3` none, 1.77e-5
+    /// 6%), while the snap past the threshold is a long projected descent whose branch it
+    /// changes (at 1.77e-5 a post-buckled state with four more small ridges, 2.6% higher), and
+    /// the pre-buckled branch is told apart by its iteration count (`branch_iterations`).
     fn minimize(&mut self, from: &[f64], settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
         if self.workspace.is_none() {
             self.workspace = Some(newton::Workspace::new(&self.ridge.model)?);
         }
         let workspace = self.workspace.as_mut().expect("just created");
-        newton::minimize_in(workspace, &self.ridge.model, from, settings, &Default::default())
+        let settings = SolveSettings { tangent: Tangent::Displacement, ..*settings };
+        newton::minimize_in(workspace, &self.ridge.model, from, &settings, &Default::default())
     }
 
     fn observe(&mut self, load: f64, m: Minimized) -> Result<LoadStep, LoadError> {

@@ -100,7 +100,7 @@ fn the_hash_is_a_stable_digest_of_the_configuration() {
     let cases = plan.cases().unwrap();
     let hashes: Vec<String> = cases.iter().map(|c| case_hash(&c.config)).collect();
     // Pinned: a change here orphans every store (bump deliberately, with the version).
-    assert_eq!(hashes[0], "b7a9d26cc9dc06b9"); // ridgesim 0.2 (0.1: e281dc82286ca8db)
+    assert_eq!(hashes[0], "68b25888777076ec"); // ridgesim 0.3 (0.2: b7a9d26cc9dc06b9, 0.1: e281dc82286ca8db)
     assert!(hashes.iter().all(|h| h.len() == 16 && h.chars().all(|c| c.is_ascii_hexdigit())));
     let mut other = cases[0].config.clone();
     other.solver.tolerance = 1e-8;
