@@ -281,7 +281,7 @@ pub struct LoadRun<'a> {
     /// The ridge; its model's tip load is set to each load in turn.
     pub ridge: &'a mut Ridge,
     /// Settings of each equilibrium solve (but its `tangent`: a load path always takes the
-    /// displacement tangent, see [`LoadRun::minimize`]).
+    /// displacement tangent: docs/model.md §5).
     pub solve: SolveSettings,
     /// Load-path settings.
     pub load: LoadSettings,

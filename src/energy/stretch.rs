@@ -106,7 +106,7 @@ pub fn stress_at(p: StretchParams, beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r
 }
 
 /// The stress of the strain linearised about r along the displacement dr:
-/// S(ε(r) + Dε(r)[dr]) (W is quadratic in ε, so S is linear in it).
+/// S(ε(r) + Dε(r)·dr) (W is quadratic in ε, so S is linear in it).
 pub fn linearized_stress(p: StretchParams, beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r: &[Vec3; 3], dr: &[Vec3; 3]) -> [[f64; 2]; 2] {
     let (f, mut e) = strain(beta, gbar, r);
     let mut df = [[0.0; 3]; 2];
