@@ -23,14 +23,21 @@ pub struct StretchOut {
     pub hess: [[Mat3; 3]; 3],
 }
 
+/// The columns of F = Σ_a r_a β_aᵀ (r: positions, or displacements for dF).
 #[inline]
-fn strain(beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r: &[Vec3; 3]) -> ([Vec3; 2], [[f64; 2]; 2]) {
+fn deformation_gradient(beta: &[[f64; 2]; 3], r: &[Vec3; 3]) -> [Vec3; 2] {
     let mut f = [[0.0; 3]; 2];
     for a in 0..3 {
         for j in 0..2 {
             f[j] = add(f[j], scale(beta[a][j], r[a]));
         }
     }
+    f
+}
+
+#[inline]
+fn strain(beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r: &[Vec3; 3]) -> ([Vec3; 2], [[f64; 2]; 2]) {
+    let f = deformation_gradient(beta, r);
     let mut e = [[0.0; 2]; 2];
     for i in 0..2 {
         for j in 0..2 {
@@ -109,12 +116,7 @@ pub fn stress_at(p: StretchParams, beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r
 /// S(ε(r) + Dε(r)·dr) (W is quadratic in ε, so S is linear in it).
 pub fn linearized_stress(p: StretchParams, beta: &[[f64; 2]; 3], gbar: &[[f64; 2]; 2], r: &[Vec3; 3], dr: &[Vec3; 3]) -> [[f64; 2]; 2] {
     let (f, mut e) = strain(beta, gbar, r);
-    let mut df = [[0.0; 3]; 2];
-    for a in 0..3 {
-        for j in 0..2 {
-            df[j] = add(df[j], scale(beta[a][j], dr[a]));
-        }
-    }
+    let df = deformation_gradient(beta, dr);
     for i in 0..2 {
         for j in 0..2 {
             e[i][j] += 0.5 * (dot(f[i], df[j]) + dot(f[j], df[i]));
