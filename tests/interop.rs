@@ -112,7 +112,9 @@ fn relax_and_buckle_restart_from_a_written_state() {
     assert_eq!(r["converged"], true);
     assert_eq!(r["start_file"], sheet.to_str().unwrap());
     assert!(s["start_file"].is_null());
-    assert!(r["iterations"].as_u64().unwrap() <= 1, "{}", r["iterations"]);
+    // At most a projected step and the certificate: the first run may stop at the round-off
+    // level of E with |g| above the tolerance (3.5e-5 at λ = 1e-2 with the mixed tangent).
+    assert!(r["iterations"].as_u64().unwrap() <= 2, "{}", r["iterations"]);
     let (a, b) = (r["energy"]["total"].as_f64().unwrap(), s["energy"]["total"].as_f64().unwrap());
     assert!((a - b).abs() <= 1e-10 * b, "{a} vs {b}");
     // The load path from the written rest state starts at that rest energy.

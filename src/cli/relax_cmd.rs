@@ -62,10 +62,10 @@ pub struct RelaxArgs {
     /// that minimum (cheaper; at λ = 1e-6 it reaches another certified minimum, 9e-9 lower).
     #[arg(long, value_name = "N", conflicts_with_all = ["no_continuation", "from"], value_parser = clap::value_parser!(u32).range(1..=64))]
     pub chain_resolution: Option<u32>,
-    /// Newton's projected-phase tangent: mixed (a membrane stress per triangle advanced by each
-    /// step's linearised strain; about half the projected steps on thin sheets) or displacement
-    /// (the iterate's own stress, as in ridgesim ≤ 0.2.0; at λ = 1e-6 it rests on another
-    /// certified minimum, 1.1e-8 higher).
+    /// Newton's tangent: mixed (a membrane stress per triangle advanced by each step's
+    /// linearised strain, a non-monotone line search in the exact phase; about half the
+    /// iterations on thin sheets) or displacement (the iterate's own stress, as in ridgesim ≤
+    /// 0.2.0; at λ = 1e-6 it rests on another certified minimum, 1.2e-8 higher).
     #[arg(long, value_enum, default_value_t = Tangent::Mixed)]
     pub tangent: Tangent,
     /// Output directory: summary.json and sheet.vtu (with --sweep: sweep.csv and sweep.json).

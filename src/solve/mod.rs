@@ -41,17 +41,17 @@ impl std::str::FromStr for Method {
     }
 }
 
-/// Newton's projected-phase tangent: where the stretching term's geometric stiffness gets its
-/// stress (docs/model.md §5).
+/// Newton's tangent: where the stretching term's geometric stiffness gets its stress
+/// (docs/model.md §5).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Tangent {
     /// A membrane stress of its own per triangle, advanced by each step's linearised strain (the
-    /// mixed, Hellinger–Reissner Newton of Magisano, Leonetti & Garcea, CMAME 2017): thin sheets
-    /// take about half the projected steps.
+    /// mixed, Hellinger–Reissner Newton of Magisano, Leonetti & Garcea, CMAME 2017), with a
+    /// non-monotone line search in the exact phase: thin sheets take about half the iterations.
     #[default]
     Mixed,
-    /// The iterate's own stress: the plain projected Hessian (ridgesim ≤ 0.2.0).
+    /// The iterate's own stress and the monotone line search (ridgesim ≤ 0.2.0).
     Displacement,
 }
 
@@ -75,7 +75,7 @@ pub struct SolveSettings {
     pub progress: bool,
     /// Wall-clock limit in seconds (0 = none).
     pub time_limit: f64,
-    /// Newton's projected-phase tangent (Newton only; absent in records written before 0.3.0:
+    /// Newton's tangent (Newton only; absent in records written before 0.3.0:
     /// displacement, the tangent of then).
     #[serde(default = "Tangent::before_0_3")]
     pub tangent: Tangent,

@@ -1,11 +1,12 @@
 //! Certified Newton minimiser on the reduced coordinates (docs/model.md §5).
 //!
 //! Phase 1, projected Newton: every element Hessian made positive semi-definite
-//! ([`HessianKind::Projected`]), Armijo backtracking; robust from the sharp fold. By default its
-//! stretching geometric stiffness is built from a membrane stress of its own per triangle,
-//! advanced by each step's linearised strain ([`Tangent::Mixed`], docs/model.md §5). Phase 2, once
+//! ([`HessianKind::Projected`]), Armijo backtracking; robust from the sharp fold. Phase 2, once
 //! the Newton decrement is small: the exact Hessian with a diagonal shift raised until LDLᵀ has
-//! no negative pivot. The sparse symbolic analysis is done once. At the end the state is
+//! no negative pivot. By default ([`Tangent::Mixed`], docs/model.md §5) both phases build the
+//! stretching geometric stiffness from a membrane stress of its own per triangle, advanced by
+//! each step's linearised strain, and the exact phase's line search is non-monotone; the true
+//! Hessian takes over for the last, quadratically converging steps. The sparse symbolic analysis is done once. At the end the state is
 //! certified: gradient norm below tolerance AND the exact Hessian's inertia has no negative
 //! eigenvalue. A saddle (e.g. a symmetric one reached from the symmetric start) is left along
 //! its negative mode and the iteration goes on.
@@ -26,11 +27,20 @@ pub struct NewtonSettings {
     /// Largest diagonal shift of the exact Hessian, relative to its mean diagonal, before a
     /// projected step is taken instead.
     pub max_exact_shift: f64,
+    /// With [`Tangent::Mixed`]: an exact-phase step passes Armijo's test against the highest
+    /// energy of the last this many iterates (the non-monotone test of Grippo, Lampariello &
+    /// Lucidi, SIAM J. Numer. Anal. 23 (1986) 707), so a mixed step may climb the membrane wall
+    /// for a while; 1 = the plain monotone test.
+    pub nonmonotone_window: usize,
+    /// With [`Tangent::Mixed`]: Newton switches to the true Hessian once the Newton
+    /// decrement is below this fraction of |E| (quadratic convergence and the certificate on
+    /// the displacement Hessian).
+    pub mixed_until: f64,
 }
 
 impl Default for NewtonSettings {
     fn default() -> Self {
-        NewtonSettings { switch_decrement: 1e-3, armijo: 1e-4, max_exact_shift: 1e-3 }
+        NewtonSettings { switch_decrement: 1e-3, armijo: 1e-4, max_exact_shift: 1e-3, nonmonotone_window: 20, mixed_until: 1e-10 }
     }
 }
 
@@ -242,10 +252,13 @@ pub fn minimize_in(
     // Wall time spent in assembly, factorisation and line search (reported with progress).
     let mut clock = [0.0f64; 3];
     let mut iterations_done = 0;
-    // The mixed tangent's membrane stresses, one per triangle (projected phase only; None: the
-    // displacement Hessian).
+    // The mixed tangent's membrane stresses, one per triangle (None: the displacement Hessian,
+    // also in the mixed Newton's last, quadratically converging steps).
     let mixed = settings.tangent == Tangent::Mixed;
     let mut stresses = mixed.then(|| model.stresses(&q));
+    // Energies of the last iterates, for the mixed Newton's non-monotone test.
+    let window = if mixed { newton.nonmonotone_window.max(1) } else { 1 };
+    let mut recent: Vec<f64> = vec![e.total];
     for iteration in 0..=settings.max_iterations {
         iterations_done = iteration;
         let gn = norm(&g);
@@ -261,7 +274,12 @@ pub fn minimize_in(
             // At round-off the last factorisation was of the exact Hessian at this very q with
             // no shift and no negative or zero pivot: that is the certificate already (the same
             // matrix, factorised the same way), so it is not factorised a second time.
-            let certificate = if at_roundoff { Certificate::Minimum } else { certify_or_escape(model, &q, e.total, &mut g, h, ldlt, par)? };
+            // (Only when that factorisation was of the true Hessian, not the mixed tangent.)
+            let certificate = if at_roundoff && stresses.is_none() {
+                Certificate::Minimum
+            } else {
+                certify_or_escape(model, &q, e.total, &mut g, h, ldlt, par)?
+            };
             match certificate {
                 Certificate::Minimum => {
                     // Both ways here leave h = the exact Hessian at q and ldlt its unshifted,
@@ -316,7 +334,10 @@ pub fn minimize_in(
         let mut factored = false;
         if exact {
             let t = Instant::now();
-            model.energy_gradient_hessian(&q, &mut g, h, HessianKind::Exact);
+            match &stresses {
+                Some(s) => model.energy_gradient_hessian_mixed(&q, &mut g, h, HessianKind::Exact, s),
+                None => model.energy_gradient_hessian(&q, &mut g, h, HessianKind::Exact),
+            };
             let scale = diagonal_scale(model, h);
             let t1 = Instant::now();
             // After a shifted exact step, start from a tenth of that shift (an unshifted try
@@ -355,6 +376,12 @@ pub fn minimize_in(
         ldlt.solve_in_place(&mut d, par);
         let slope = dot(&g, &d);
         if step_exact && used_shift == 0.0 && -0.5 * slope < 0.1 * super::ENERGY_ROUNDOFF * e.total.abs() {
+            if stresses.is_some() {
+                // The mixed tangent's decrement is no measure of convergence: go on with the
+                // true Hessian at this q (its decrement decides, and it is the certificate).
+                stresses = None;
+                continue;
+            }
             at_roundoff = true;
             continue;
         }
@@ -374,7 +401,9 @@ pub fn minimize_in(
                 alpha *= 0.5;
                 continue;
             }
-            let armijo = et.total <= e.total + newton.armijo * alpha * slope;
+            // Exact steps of the mixed Newton: against the highest of the recent energies.
+            let reference = if step_exact { recent.iter().copied().fold(e.total, f64::max) } else { e.total };
+            let armijo = et.total <= reference + newton.armijo * alpha * slope;
             let roundoff = (et.total - e.total).abs() <= super::ENERGY_ROUNDOFF * e.total.abs() && norm(&g_trial) < gn;
             if armijo || roundoff || noisy_armijo(e.total, et.total, alpha, slope, dot(&g_trial, &d), newton.armijo) {
                 accepted = Some(et);
@@ -413,9 +442,14 @@ pub fn minimize_in(
         if !exact && decrement < newton.switch_decrement * e.total.abs().max(1e-300) && alpha == 1.0 {
             exact = true;
             shift = 0.0;
-            // The exact phase uses the true Hessian (measured: the mixed tangent there needs
-            // α ≈ 1/32 steps in the thickness stages), so its last factorisation is the
-            // certificate's matrix as before.
+        }
+        recent.push(e.total);
+        if recent.len() > window {
+            recent.remove(0);
+        }
+        if stresses.is_some() && decrement < newton.mixed_until * e.total.abs() {
+            // Close to the minimum: the true Hessian from here (quadratic convergence, and the
+            // last factorisation is the certificate's matrix).
             stresses = None;
         }
     }
