@@ -6,9 +6,9 @@
 //! no negative pivot. By default ([`Tangent::Mixed`], docs/model.md §5) both phases build the
 //! stretching geometric stiffness from a membrane stress of its own per triangle, advanced by
 //! each step's linearised strain, and the exact phase's line search is non-monotone; the true
-//! Hessian takes over for the last, quadratically converging steps. The sparse symbolic analysis is done once. At the end the state is
-//! certified: gradient norm below tolerance AND the exact Hessian's inertia has no negative
-//! eigenvalue. A saddle (e.g. a symmetric one reached from the symmetric start) is left along
+//! Hessian takes over for the last, quadratically converging steps. The sparse symbolic analysis
+//! is done once. At the end the state is certified: gradient norm below tolerance AND the exact
+//! Hessian's inertia has no negative eigenvalue. A saddle (e.g. a symmetric one reached from the symmetric start) is left along
 //! its negative mode and the iteration goes on.
 
 use super::ldlt::{Inertia, LdltError, SparseLdlt};
