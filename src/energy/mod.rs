@@ -283,7 +283,7 @@ impl Model {
         (0..self.sheet.mesh.triangles.len())
             .into_par_iter()
             .map(|t| {
-                let own = self.own_and_opposite(t, &x).0;
+                let own = self.sheet.mesh.triangles[t].map(|i| x[i]);
                 stretch::stress_at(self.stretch_params(t), &self.sheet.stretch[t].beta, self.metric(t), &own)
             })
             .collect()

@@ -8,8 +8,8 @@
 //! each step's linearised strain, and the exact phase's line search is non-monotone; the true
 //! Hessian takes over for the last, quadratically converging steps. The sparse symbolic analysis
 //! is done once. At the end the state is certified: gradient norm below tolerance AND the exact
-//! Hessian's inertia has no negative eigenvalue. A saddle (e.g. a symmetric one reached from the symmetric start) is left along
-//! its negative mode and the iteration goes on.
+//! Hessian's inertia has no negative eigenvalue. A saddle (e.g. a symmetric one reached from the
+//! symmetric start) is left along its negative mode and the iteration goes on.
 
 use super::ldlt::{Inertia, LdltError, SparseLdlt};
 use super::{IterationRecord, MinimizeError, Minimized, SolveSettings, StopReason, Tangent, dot, norm};
@@ -258,7 +258,7 @@ pub fn minimize_in(
     let mut stresses = mixed.then(|| model.stresses(&q));
     // Energies of the last iterates, for the mixed Newton's non-monotone test.
     let window = if mixed { newton.nonmonotone_window.max(1) } else { 1 };
-    let mut recent: Vec<f64> = vec![e.total];
+    let mut recent = std::collections::VecDeque::from([e.total]);
     for iteration in 0..=settings.max_iterations {
         iterations_done = iteration;
         let gn = norm(&g);
@@ -274,12 +274,9 @@ pub fn minimize_in(
             // At round-off the last factorisation was of the exact Hessian at this very q with
             // no shift and no negative or zero pivot: that is the certificate already (the same
             // matrix, factorised the same way), so it is not factorised a second time.
-            // (Only when that factorisation was of the true Hessian, not the mixed tangent.)
-            let certificate = if at_roundoff && stresses.is_none() {
-                Certificate::Minimum
-            } else {
-                certify_or_escape(model, &q, e.total, &mut g, h, ldlt, par)?
-            };
+            // (`at_roundoff` is only set after a factorisation of the true Hessian, never of the
+            // mixed tangent.)
+            let certificate = if at_roundoff { Certificate::Minimum } else { certify_or_escape(model, &q, e.total, &mut g, h, ldlt, par)? };
             match certificate {
                 Certificate::Minimum => {
                     // Both ways here leave h = the exact Hessian at q and ldlt its unshifted,
@@ -443,9 +440,9 @@ pub fn minimize_in(
             exact = true;
             shift = 0.0;
         }
-        recent.push(e.total);
+        recent.push_back(e.total);
         if recent.len() > window {
-            recent.remove(0);
+            recent.pop_front();
         }
         if stresses.is_some() && decrement < newton.mixed_until * e.total.abs() {
             // Close to the minimum: the true Hessian from here (quadratic convergence, and the
