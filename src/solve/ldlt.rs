@@ -109,6 +109,8 @@ pub struct SparseLdlt {
     tree: Option<Option<TreePlan>>,
     /// Permuted right-hand sides of the tree-parallel solve.
     permuted: Vec<f64>,
+    /// Numeric factorisations attempted so far (for progress reports).
+    factorizations: usize,
 }
 
 impl fmt::Debug for SparseLdlt {
@@ -233,6 +235,7 @@ impl SparseLdlt {
             factorized: false,
             tree: None,
             permuted: Vec::new(),
+            factorizations: 0,
         })
     }
 
@@ -248,6 +251,7 @@ impl SparseLdlt {
     /// `Err(LdltError::Symbolic)`.
     pub fn factorize(&mut self, a: SparseColMatRef<'_, usize, f64>, shift: f64, par: Par) -> Result<Inertia, LdltError> {
         self.factorized = false;
+        self.factorizations += 1;
         let n = self.n;
         if a.nrows() != n || a.ncols() != n {
             return Err(LdltError::Symbolic(format!("matrix is {}x{}, analysed pattern is {n}x{n}", a.nrows(), a.ncols())));
@@ -397,6 +401,11 @@ impl SparseLdlt {
     /// (`crate::solve::supernodal`); known after the first such call.
     pub fn is_tree_parallel(&self) -> bool {
         matches!(self.tree, Some(Some(_)))
+    }
+
+    /// Numeric factorisations attempted with this analysis (failed ones included).
+    pub fn factorizations(&self) -> usize {
+        self.factorizations
     }
 
     /// Whether faer chose (or was forced to) the supernodal variant.

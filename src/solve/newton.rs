@@ -241,6 +241,9 @@ pub fn minimize_in(
     }
     let mut exact = false;
     let mut shift = 0.0;
+    // Steps to keep the lagged shift before trying a tenth of it again, and the length of the
+    // last such hold (doubled after each failed try).
+    let (mut hold, mut backoff) = (0usize, 0usize);
     let mut history = Vec::new();
     let mut last_change = f64::NAN;
     let mut trial = vec![0.0; n];
@@ -251,6 +254,7 @@ pub fn minimize_in(
     let mut at_roundoff = false;
     // Wall time spent in assembly, factorisation and line search (reported with progress).
     let mut clock = [0.0f64; 3];
+    let factorizations_before = ldlt.factorizations();
     let mut iterations_done = 0;
     // The mixed tangent's membrane stresses, one per triangle (None: the displacement Hessian,
     // also in the mixed Newton's last, quadratically converging steps).
@@ -266,8 +270,12 @@ pub fn minimize_in(
             let (last, alpha) =
                 history.last().map_or(("start", 0.0), |r: &IterationRecord| (if r.exact { "exact" } else { "projected" }, r.step));
             eprintln!(
-                "  newton {iteration:4}  E = {:.12e}  |g| = {gn:.3e}  last step {last} α = {alpha:.2e}  shift {shift:.1e}  [assembly {:.2} s, factor {:.2} s, line search {:.2} s]",
-                e.total, clock[0], clock[1], clock[2]
+                "  newton {iteration:4}  E = {:.12e}  |g| = {gn:.3e}  last step {last} α = {alpha:.2e}  shift {shift:.1e}  [assembly {:.2} s, factor {:.2} s ({} ×), line search {:.2} s]",
+                e.total,
+                clock[0],
+                clock[1],
+                ldlt.factorizations() - factorizations_before,
+                clock[2]
             );
         }
         if gn < settings.tolerance || at_roundoff {
@@ -339,13 +347,32 @@ pub fn minimize_in(
             let t1 = Instant::now();
             // After a shifted exact step, start from a tenth of that shift (an unshifted try
             // would almost surely fail again); σ = 0 is tried again once the shift has decayed.
+            // Each failed try of the smaller shift costs a whole factorisation, and where the
+            // Hessian stays indefinite (the shifted crawl of the last thickness stage at
+            // λ = 1e-6, twenty steps at one shift) every step tried and failed: after a failed
+            // try the shift is held for 1, 2, 4, … steps before the next (BENCHMARKS.md).
             let lagged = shift > 1e-9 * scale;
-            let found = if lagged {
+            if !lagged {
+                (hold, backoff) = (0, 0);
+            }
+            let holding = lagged && hold > 0;
+            let found = if holding {
+                hold -= 1;
+                factorize_shifted_from(ldlt, model, h, shift, newton.max_exact_shift * scale, par)?
+            } else if lagged {
                 factorize_shifted_from(ldlt, model, h, 0.1 * shift, newton.max_exact_shift * scale, par)?
             } else {
                 factorize_positive(ldlt, model, h, 0.1 * shift, newton.max_exact_shift * scale, scale, par)?
             };
             if let Some((s, _)) = found {
+                if lagged && !holding {
+                    if s >= shift {
+                        backoff = (2 * backoff).max(1);
+                        hold = backoff;
+                    } else {
+                        backoff = 0;
+                    }
+                }
                 used_shift = s;
                 factored = true;
             }
