@@ -58,6 +58,9 @@ pub(crate) fn diagonal_scale(model: &Model, values: &[f64]) -> f64 {
     s / p.n.max(1) as f64
 }
 
+/// The smallest diagonal shift tried, relative to the mean absolute diagonal.
+const SHIFT_FLOOR: f64 = 1e-10;
+
 /// Factorize H + σI with the smallest σ ∈ {0, σ₀, 10σ₀, …} (σ₀ = `start_shift`, or 1e-10·scale
 /// when that is 0) that gives no negative pivot, up to `max_shift`. None when even that fails.
 pub(crate) fn factorize_positive(
@@ -71,7 +74,9 @@ pub(crate) fn factorize_positive(
 ) -> Result<Option<(f64, Inertia)>, MinimizeError> {
     match ldlt.factorize(model.pattern().matrix_ref(values), 0.0, par) {
         Ok(inertia) if inertia.negative == 0 => Ok(Some((0.0, inertia))),
-        Ok(_) | Err(LdltError::Breakdown(_)) => factorize_shifted_from(ldlt, model, values, start_shift.max(1e-10 * scale), max_shift, par),
+        Ok(_) | Err(LdltError::Breakdown(_)) => {
+            factorize_shifted_from(ldlt, model, values, start_shift.max(SHIFT_FLOOR * scale), max_shift, par)
+        }
         Err(e) => Err(MinimizeError::Linear(e.to_string())),
     }
 }
@@ -346,27 +351,38 @@ pub fn minimize_in(
             let scale = diagonal_scale(model, h);
             let t1 = Instant::now();
             // After a shifted exact step, start from a tenth of that shift (an unshifted try
-            // would almost surely fail again); σ = 0 is tried again once the shift has decayed.
-            // Each failed try of the smaller shift costs a whole factorisation, and where the
-            // Hessian stays indefinite (the shifted crawl of the last thickness stage at
-            // λ = 1e-6, twenty steps at one shift) every step tried and failed: after a failed
-            // try the shift is held for 1, 2, 4, … steps before the next (BENCHMARKS.md).
-            let lagged = shift > 1e-9 * scale;
+            // would almost surely fail again); σ = 0 is tried again once a tenth is below the
+            // smallest shift tried at all (1e-10 of the mean diagonal — which the in-plane
+            // stiffness dominates: the shifts needed at λ = 1e-6 are 1e-10 … 1e-8 of it). Each
+            // failed try of the smaller shift costs a whole factorisation, and where the Hessian
+            // stays indefinite (the shifted crawl of the last thickness stage at λ = 1e-6,
+            // twenty steps at one shift) every step tried and failed: after a failed try the
+            // shift is held for 1, 2, 4, … steps before the next (BENCHMARKS.md).
+            let floor = SHIFT_FLOOR * scale;
+            let lagged = shift > 0.0;
             if !lagged {
                 (hold, backoff) = (0, 0);
             }
             let holding = lagged && hold > 0;
+            let lower = 0.1 * shift;
+            // The smaller shift tried this step, if any (0: the unshifted matrix).
+            let tried = match (lagged, holding) {
+                (true, false) if lower >= floor => Some(lower),
+                (true, false) => Some(0.0),
+                _ => None,
+            };
             let found = if holding {
                 hold -= 1;
                 factorize_shifted_from(ldlt, model, h, shift, newton.max_exact_shift * scale, par)?
-            } else if lagged {
-                factorize_shifted_from(ldlt, model, h, 0.1 * shift, newton.max_exact_shift * scale, par)?
+            } else if lagged && lower >= floor {
+                factorize_shifted_from(ldlt, model, h, lower, newton.max_exact_shift * scale, par)?
             } else {
-                factorize_positive(ldlt, model, h, 0.1 * shift, newton.max_exact_shift * scale, scale, par)?
+                factorize_positive(ldlt, model, h, 0.0, newton.max_exact_shift * scale, scale, par)?
             };
             if let Some((s, _)) = found {
-                if lagged && !holding {
-                    if s >= shift {
+                // (A tenth of a shift times ten need not round back to it: compare loosely.)
+                if let Some(t) = tried {
+                    if s > 1.5 * t {
                         backoff = (2 * backoff).max(1);
                         hold = backoff;
                     } else {
