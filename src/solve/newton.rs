@@ -61,6 +61,63 @@ pub(crate) fn diagonal_scale(model: &Model, values: &[f64]) -> f64 {
 /// The smallest diagonal shift tried, relative to the mean absolute diagonal.
 const SHIFT_FLOOR: f64 = 1e-10;
 
+/// Where the exact phase's shift search starts, step after step (docs/model.md §5). After a
+/// shifted step the next starts from a tenth of that shift (an unshifted try would almost surely
+/// fail again); σ = 0 is tried again once a tenth is below the smallest shift tried at all
+/// ([`SHIFT_FLOOR`] of the mean diagonal, which the in-plane stiffness dominates: the shifts
+/// needed at λ = 1e-6 are 1e-10 … 1e-8 of it). Each failed try costs a whole factorisation, and
+/// where the Hessian stays indefinite (the shifted crawl of the last thickness stage at λ = 1e-6,
+/// twenty steps at one shift) every step tried and failed: so after a failed try the shift is
+/// held for 1, 2, 4, … steps before the next try (BENCHMARKS.md, tenth session).
+#[derive(Clone, Copy, Debug, Default)]
+struct LaggedShift {
+    /// Steps left to keep the shift without a try.
+    hold: usize,
+    /// Length of the last hold (doubled after each failed try, 0 after a successful one).
+    backoff: usize,
+}
+
+/// One step's plan of [`LaggedShift`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ShiftPlan {
+    /// The first shift to factorise with, raised tenfold until no pivot is negative; None: σ = 0
+    /// first, then the floor.
+    start: Option<f64>,
+    /// The shift below the last one that this step tries (0: the unshifted matrix); None when
+    /// nothing lower is tried.
+    tried: Option<f64>,
+}
+
+impl LaggedShift {
+    /// The plan for a step after one that used `shift` (0: unshifted), with the search's
+    /// smallest shift `floor`.
+    fn plan(&mut self, shift: f64, floor: f64) -> ShiftPlan {
+        if shift <= 0.0 {
+            *self = LaggedShift::default();
+            return ShiftPlan { start: None, tried: None };
+        }
+        if self.hold > 0 {
+            self.hold -= 1;
+            return ShiftPlan { start: Some(shift), tried: None };
+        }
+        let lower = 0.1 * shift;
+        if lower >= floor { ShiftPlan { start: Some(lower), tried: Some(lower) } } else { ShiftPlan { start: None, tried: Some(0.0) } }
+    }
+
+    /// After the step's factorisation succeeded with shift `used`.
+    fn record(&mut self, plan: ShiftPlan, used: f64) {
+        // (A tenth of a shift times ten need not round back to it: compare loosely.)
+        if let Some(tried) = plan.tried {
+            if used > 1.5 * tried {
+                self.backoff = (2 * self.backoff).max(1);
+                self.hold = self.backoff;
+            } else {
+                self.backoff = 0;
+            }
+        }
+    }
+}
+
 /// Factorize H + σI with the smallest σ ∈ {0, σ₀, 10σ₀, …} (σ₀ = `start_shift`, or 1e-10·scale
 /// when that is 0) that gives no negative pivot, up to `max_shift`. None when even that fails.
 pub(crate) fn factorize_positive(
@@ -246,9 +303,7 @@ pub fn minimize_in(
     }
     let mut exact = false;
     let mut shift = 0.0;
-    // Steps to keep the lagged shift before trying a tenth of it again, and the length of the
-    // last such hold (doubled after each failed try).
-    let (mut hold, mut backoff) = (0usize, 0usize);
+    let mut lagged_shift = LaggedShift::default();
     let mut history = Vec::new();
     let mut last_change = f64::NAN;
     let mut trial = vec![0.0; n];
@@ -350,45 +405,13 @@ pub fn minimize_in(
             };
             let scale = diagonal_scale(model, h);
             let t1 = Instant::now();
-            // After a shifted exact step, start from a tenth of that shift (an unshifted try
-            // would almost surely fail again); σ = 0 is tried again once a tenth is below the
-            // smallest shift tried at all (1e-10 of the mean diagonal — which the in-plane
-            // stiffness dominates: the shifts needed at λ = 1e-6 are 1e-10 … 1e-8 of it). Each
-            // failed try of the smaller shift costs a whole factorisation, and where the Hessian
-            // stays indefinite (the shifted crawl of the last thickness stage at λ = 1e-6,
-            // twenty steps at one shift) every step tried and failed: after a failed try the
-            // shift is held for 1, 2, 4, … steps before the next (BENCHMARKS.md).
-            let floor = SHIFT_FLOOR * scale;
-            let lagged = shift > 0.0;
-            if !lagged {
-                (hold, backoff) = (0, 0);
-            }
-            let holding = lagged && hold > 0;
-            let lower = 0.1 * shift;
-            // The smaller shift tried this step, if any (0: the unshifted matrix).
-            let tried = match (lagged, holding) {
-                (true, false) if lower >= floor => Some(lower),
-                (true, false) => Some(0.0),
-                _ => None,
-            };
-            let found = if holding {
-                hold -= 1;
-                factorize_shifted_from(ldlt, model, h, shift, newton.max_exact_shift * scale, par)?
-            } else if lagged && lower >= floor {
-                factorize_shifted_from(ldlt, model, h, lower, newton.max_exact_shift * scale, par)?
-            } else {
-                factorize_positive(ldlt, model, h, 0.0, newton.max_exact_shift * scale, scale, par)?
+            let plan = lagged_shift.plan(shift, SHIFT_FLOOR * scale);
+            let found = match plan.start {
+                Some(from) => factorize_shifted_from(ldlt, model, h, from, newton.max_exact_shift * scale, par)?,
+                None => factorize_positive(ldlt, model, h, 0.0, newton.max_exact_shift * scale, scale, par)?,
             };
             if let Some((s, _)) = found {
-                // (A tenth of a shift times ten need not round back to it: compare loosely.)
-                if let Some(t) = tried {
-                    if s > 1.5 * t {
-                        backoff = (2 * backoff).max(1);
-                        hold = backoff;
-                    } else {
-                        backoff = 0;
-                    }
-                }
+                lagged_shift.record(plan, s);
                 used_shift = s;
                 factored = true;
             }
@@ -557,7 +580,71 @@ pub fn lowest_eigenvalue_with(ldlt: &mut SparseLdlt, model: &Model, q: &[f64], p
 
 #[cfg(test)]
 mod tests {
-    use super::noisy_armijo;
+    use super::{LaggedShift, noisy_armijo};
+
+    /// The factorisations one step of the exact phase costs under `plan` when the Hessian needs
+    /// a shift of at least `needed` (0: none), on the ladder {0, floor, 10 floor, …}; and the shift used.
+    fn search(plan: super::ShiftPlan, needed: f64, floor: f64) -> (usize, f64) {
+        let mut tries = 0;
+        let mut shift = match plan.start {
+            Some(s) => s,
+            None => {
+                tries += 1;
+                if needed == 0.0 {
+                    return (tries, 0.0);
+                }
+                floor
+            }
+        };
+        loop {
+            tries += 1;
+            if shift >= needed * (1.0 - 1e-12) {
+                return (tries, shift);
+            }
+            shift *= 10.0;
+        }
+    }
+
+    #[test]
+    fn a_held_shift_costs_about_one_factorisation_a_step_and_decays_once_the_hessian_is_positive() {
+        let floor = 1.0;
+        let mut schedule = LaggedShift::default();
+        let mut shift = 0.0;
+        // Twenty steps that need a shift of 1e3 (three rungs above the floor) …
+        let mut crawl = 0;
+        for _ in 0..20 {
+            let plan = schedule.plan(shift, floor);
+            let (tries, used) = search(plan, 1e3, floor);
+            schedule.record(plan, used);
+            crawl += tries;
+            shift = used;
+            assert!((used - 1e3).abs() < 1e-9, "the shift used is the smallest that works");
+        }
+        // Entering costs 5 (σ = 0, 1, 10, 100, 1000); trying a tenth lower every step would cost
+        // 2 a step after that (43 in all); with the holds 1, 2, 4, 8 only four tries fail.
+        assert!(crawl <= 5 + 19 + 4, "{crawl} factorisations for 20 steps");
+        // … then the Hessian is positive definite: the shift decays to 0 within a hold and the
+        // three rungs down.
+        let mut back = None;
+        for step in 0..20 {
+            let plan = schedule.plan(shift, floor);
+            let (_, used) = search(plan, 0.0, floor);
+            schedule.record(plan, used);
+            shift = used;
+            if used == 0.0 {
+                back = Some(step);
+                break;
+            }
+        }
+        let back = back.expect("the shift returns to 0");
+        assert!(back <= 16 + 4, "back to σ = 0 after {back} steps");
+        // A lower shift that works is taken at once and clears the backoff.
+        let mut s = LaggedShift { hold: 0, backoff: 8 };
+        let plan = s.plan(1e3, floor);
+        assert_eq!(plan.tried, Some(100.0));
+        s.record(plan, 100.0);
+        assert_eq!((s.hold, s.backoff), (0, 0));
+    }
 
     #[test]
     fn the_noisy_armijo_test_trusts_slopes_only_within_the_energy_noise() {
