@@ -200,11 +200,10 @@ fn a_workspace_reuses_its_analysis_and_the_factorised_minimum_for_the_lowest_eig
     assert_eq!(b.q, b_fresh.q);
 }
 
-/// The mixed tangent of the projected phase (docs/model.md §5) changes the path, not the
-/// minimum: from the same start on a thin sheet it reaches the displacement tangent's certified
-/// minimum in fewer projected steps (measured at λ = 1.77e-5, resolution 1: 32 against 48
-/// projected, 48 against 53 iterations in all, energies equal to 1.4e-13; at resolution 2, 34
-/// against 64 iterations).
+/// The mixed Newton (docs/model.md §5) changes the path, not the minimum: from the same start on
+/// a thin sheet it reaches the displacement tangent's certified minimum in fewer projected steps
+/// (measured at λ = 1.77e-5, resolution 1: 32 against 48 projected, 38 against 53 iterations in
+/// all, energies equal to 1.4e-14; at resolution 2, 29 against 64 iterations).
 #[test]
 fn the_mixed_tangent_reaches_the_same_minimum_in_fewer_projected_steps() {
     use ridgesim::solve::Tangent;

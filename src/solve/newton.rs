@@ -118,22 +118,19 @@ impl LaggedShift {
     }
 }
 
-/// Factorize H + σI with the smallest σ ∈ {0, σ₀, 10σ₀, …} (σ₀ = `start_shift`, or 1e-10·scale
-/// when that is 0) that gives no negative pivot, up to `max_shift`. None when even that fails.
+/// Factorize H + σI with the smallest σ ∈ {0, σ₀, 10σ₀, …} (σ₀ = [`SHIFT_FLOOR`]·scale) that
+/// gives no negative pivot, up to `max_shift`. None when even that fails.
 pub(crate) fn factorize_positive(
     ldlt: &mut SparseLdlt,
     model: &Model,
     values: &[f64],
-    start_shift: f64,
     max_shift: f64,
     scale: f64,
     par: faer::Par,
 ) -> Result<Option<(f64, Inertia)>, MinimizeError> {
     match ldlt.factorize(model.pattern().matrix_ref(values), 0.0, par) {
         Ok(inertia) if inertia.negative == 0 => Ok(Some((0.0, inertia))),
-        Ok(_) | Err(LdltError::Breakdown(_)) => {
-            factorize_shifted_from(ldlt, model, values, start_shift.max(SHIFT_FLOOR * scale), max_shift, par)
-        }
+        Ok(_) | Err(LdltError::Breakdown(_)) => factorize_shifted_from(ldlt, model, values, SHIFT_FLOOR * scale, max_shift, par),
         Err(e) => Err(MinimizeError::Linear(e.to_string())),
     }
 }
@@ -215,7 +212,7 @@ pub(crate) fn certify_or_escape(
         return Ok(Certificate::Minimum);
     }
     let scale = diagonal_scale(model, h);
-    factorize_positive(ldlt, model, h, 0.0, f64::INFINITY, scale, par)?
+    factorize_positive(ldlt, model, h, f64::INFINITY, scale, par)?
         .ok_or_else(|| MinimizeError::Linear("no diagonal shift made the Hessian positive definite".into()))?;
     let v = lowest_mode(ldlt, n, par);
     let mut step = 1e-2 * (n as f64).sqrt().recip().max(1e-4);
@@ -408,7 +405,7 @@ pub fn minimize_in(
             let plan = lagged_shift.plan(shift, SHIFT_FLOOR * scale);
             let found = match plan.start {
                 Some(from) => factorize_shifted_from(ldlt, model, h, from, newton.max_exact_shift * scale, par)?,
-                None => factorize_positive(ldlt, model, h, 0.0, newton.max_exact_shift * scale, scale, par)?,
+                None => factorize_positive(ldlt, model, h, newton.max_exact_shift * scale, scale, par)?,
             };
             if let Some((s, _)) = found {
                 lagged_shift.record(plan, s);
@@ -426,7 +423,7 @@ pub fn minimize_in(
             };
             let scale = diagonal_scale(model, h);
             let t1 = Instant::now();
-            used_shift = factorize_positive(ldlt, model, h, 0.0, f64::INFINITY, scale, par)?
+            used_shift = factorize_positive(ldlt, model, h, f64::INFINITY, scale, par)?
                 .ok_or_else(|| MinimizeError::Linear("no diagonal shift made the projected Hessian positive definite".into()))?
                 .0;
             clock[0] += (t1 - t).as_secs_f64();
@@ -571,7 +568,7 @@ pub fn lowest_eigenvalue_with(ldlt: &mut SparseLdlt, model: &Model, q: &[f64], p
     let mut h = vec![0.0; model.pattern().nnz()];
     model.energy_gradient_hessian(q, &mut g, &mut h, HessianKind::Exact);
     let scale = diagonal_scale(model, &h);
-    factorize_positive(ldlt, model, &h, 0.0, f64::INFINITY, scale, par).ok()??;
+    factorize_positive(ldlt, model, &h, f64::INFINITY, scale, par).ok()??;
     let v = lowest_mode(ldlt, n, par);
     let mut hv = vec![0.0; n];
     model.pattern().mul_vec(&h, &v, &mut hv);

@@ -169,7 +169,7 @@ pub fn minimize(model: &Model, q0: &[f64], settings: &SolveSettings, tr: &TrustS
         model.energy_gradient_hessian(&q, &mut g, &mut h, HessianKind::Exact);
         model.energy_gradient_hessian(&q, &mut g, &mut p, HessianKind::Projected);
         let scale = diagonal_scale(model, &p);
-        let (shift, _) = factorize_positive(&mut ldlt, model, &p, 0.0, f64::INFINITY, scale, par)?
+        let (shift, _) = factorize_positive(&mut ldlt, model, &p, f64::INFINITY, scale, par)?
             .ok_or_else(|| MinimizeError::Linear("no diagonal shift made the projected Hessian positive definite".into()))?;
         if radius.is_nan() {
             // First radius: the projected-Newton step's P-norm, √(gᵀP⁻¹g).
