@@ -181,10 +181,16 @@ pub struct ModesBench {
 pub struct OrderingTiming {
     /// Ordering and symbolic analysis, in seconds.
     pub analyse_s: f64,
-    /// Numeric LDLᵀ, in seconds.
+    /// Numeric LDLᵀ, in seconds (the first after the analysis: it touches its factor's memory
+    /// for the first time).
     pub factor_s: f64,
+    /// The same numeric LDLᵀ again with the same analysis and buffers, as in every Newton step
+    /// after the first, in seconds.
+    pub refactor_s: f64,
     /// Non-zeros of the factor L.
     pub factor_nnz: usize,
+    /// Floating-point operations of one numeric factorisation ([`crate::solve::ldlt::SparseLdlt::factor_flops`]).
+    pub factor_flops: f64,
 }
 
 /// Both orderings at one thread count.
@@ -436,7 +442,7 @@ fn shift_invert_run(m: crate::modes::Modes) -> ShiftInvertRun {
 }
 
 /// Newton's factorisation of the projected Hessian at the rest guess (shifted by 1e-8 of the
-/// diagonal scale): symbolic analysis + numeric LDLᵀ with faer's AMD and with METIS's nested
+/// diagonal scale): symbolic analysis + numeric LDLᵀ (twice: the first and a repeated one) with faer's AMD and with METIS's nested
 /// dissection (Newton's order, `solve::ordering`), alternating, `repeat` times each (at least once), medians, at each thread count.
 ///
 /// # Errors
@@ -458,7 +464,9 @@ pub fn factor(config: &RidgeConfig, threads: &[usize], repeat: usize) -> Result<
         let par = if n_threads > 1 { faer::Par::rayon(n_threads) } else { faer::Par::Seq };
         let mut t_analyse = [Vec::new(), Vec::new()];
         let mut t_factor = [Vec::new(), Vec::new()];
+        let mut t_refactor = [Vec::new(), Vec::new()];
         let mut fill = [0usize; 2];
+        let mut flops = [0.0f64; 2];
         pooled(n_threads, || -> Result<(), Error> {
             for _ in 0..repeat.max(1) {
                 for (k, nd) in [false, true].into_iter().enumerate() {
@@ -469,17 +477,28 @@ pub fn factor(config: &RidgeConfig, threads: &[usize], repeat: usize) -> Result<
                     let t = Instant::now();
                     ldlt.factorize(model.pattern().matrix_ref(&h), 1e-8 * scale, par).map_err(fail)?;
                     t_factor[k].push(t.elapsed().as_secs_f64());
+                    let t = Instant::now();
+                    ldlt.factorize(model.pattern().matrix_ref(&h), 1e-8 * scale, par).map_err(fail)?;
+                    t_refactor[k].push(t.elapsed().as_secs_f64());
                     fill[k] = ldlt.factor_nnz();
+                    flops[k] = ldlt.factor_flops();
                 }
             }
             Ok(())
         })??;
         let [aa, an] = t_analyse.map(median);
         let [fa, fnd] = t_factor.map(median);
+        let [ra, rnd] = t_refactor.map(median);
         timings.push(FactorTiming {
             threads: n_threads,
-            amd: OrderingTiming { analyse_s: aa, factor_s: fa, factor_nnz: fill[0] },
-            nested_dissection: OrderingTiming { analyse_s: an, factor_s: fnd, factor_nnz: fill[1] },
+            amd: OrderingTiming { analyse_s: aa, factor_s: fa, refactor_s: ra, factor_nnz: fill[0], factor_flops: flops[0] },
+            nested_dissection: OrderingTiming {
+                analyse_s: an,
+                factor_s: fnd,
+                refactor_s: rnd,
+                factor_nnz: fill[1],
+                factor_flops: flops[1],
+            },
         });
     }
     Ok(FactorBench {

@@ -761,3 +761,27 @@ fn inertia_serializes() {
     let s = serde_json::to_string(&i).unwrap();
     assert_eq!(s, r#"{"negative":1,"zero":0,"positive":2}"#);
 }
+
+/// `factor_flops` against the known counts of dense diagonal blocks: a dense block of size m is
+/// one supernode (m³/3 in the supernodal count) or m columns of m − j entries (Σ (m − j)² in the
+/// simplicial one), and independent blocks add.
+#[test]
+fn factor_flops_count_dense_blocks() {
+    let mut rng = Rng(11);
+    let sizes = [40usize, 25];
+    let mut edges = Vec::new();
+    let mut first = 0;
+    for &m in &sizes {
+        edges.extend(dense_pattern(m).edges.into_iter().map(|(i, j)| (i + first, j + first)));
+        first += m;
+    }
+    let a = spd_values(&Pattern { n: first, edges }, &mut rng);
+    let supernodal: f64 = sizes.iter().map(|&m| (m as f64).powi(3) / 3.0).sum();
+    let simplicial: f64 = sizes.iter().map(|&m| (1..=m).map(|k| (k * k) as f64).sum::<f64>()).sum();
+    for (variant, expected) in [(Variant::Supernodal, supernodal), (Variant::Simplicial, simplicial)] {
+        let mut ldlt = analyse(&a, variant);
+        ldlt.factorize(a.mat(), 0.0, Par::Seq).expect("factorize");
+        let flops = ldlt.factor_flops();
+        assert!((flops - expected).abs() <= 1e-12 * expected, "{variant:?}: {flops} flops, expected {expected}");
+    }
+}

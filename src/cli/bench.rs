@@ -215,10 +215,20 @@ fn print_factor(r: &FactorBench) {
         "ridgesim {} bench --factor: λ = {:e}, resolution {}: {} nodes, {} dofs, Hessian nnz {} (median of {})",
         r.ridgesim_version, r.config.lambda, r.config.resolution, r.nodes, r.dofs, r.hessian_nnz, r.repeat
     );
-    println!("  threads   ordering            analyse      factorise    nnz(L)");
+    println!("  threads   ordering            analyse      factorise    again        nnz(L)      Gflop   Gflop/s (again)");
     for t in &r.timings {
         for (name, o) in [("AMD", &t.amd), ("nested dissection", &t.nested_dissection)] {
-            println!("  {:>7}   {:<18}  {:>8.3} s   {:>8.3} s   {}", t.threads, name, o.analyse_s, o.factor_s, o.factor_nnz);
+            println!(
+                "  {:>7}   {:<18}  {:>8.3} s   {:>8.3} s   {:>8.3} s   {:<10}  {:>6.1}   {:>6.1}",
+                t.threads,
+                name,
+                o.analyse_s,
+                o.factor_s,
+                o.refactor_s,
+                o.factor_nnz,
+                o.factor_flops / 1e9,
+                o.factor_flops / 1e9 / o.refactor_s
+            );
         }
     }
 }

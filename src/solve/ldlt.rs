@@ -392,6 +392,30 @@ impl SparseLdlt {
         self.l_values.len()
     }
 
+    /// Floating-point operations of one numeric factorisation (supernodal: per supernode of c
+    /// columns and p rows below its diagonal block, c³/3 for the block, p·c² for the rows below
+    /// it and p²·c for the update it sends; simplicial: Σ over columns of the squared column
+    /// count). For rates in the benchmarks.
+    pub fn factor_flops(&self) -> f64 {
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sym) => {
+                let begin = sym.supernode_begin();
+                let below = sym.nnz_per_super();
+                (0..sym.n_supernodes())
+                    .map(|s| {
+                        let c = (if s + 1 < begin.len() { begin[s + 1] } else { self.n } - begin[s]) as f64;
+                        let p = below[s] as f64;
+                        c * c * c / 3.0 + p * c * c + p * p * c
+                    })
+                    .sum()
+            }
+            SymbolicCholeskyRaw::Simplicial(sym) => {
+                let ptr = sym.col_ptr();
+                (0..self.n).map(|j| ((ptr[j + 1] - ptr[j]) as f64).powi(2)).sum()
+            }
+        }
+    }
+
     /// Matrix dimension.
     pub fn n(&self) -> usize {
         self.n

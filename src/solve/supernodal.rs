@@ -99,6 +99,32 @@ impl std::fmt::Debug for TreePlan {
 /// Update flops above which a supernode's updates are split among the threads by columns.
 const PARALLEL_UPDATE_WORK: f64 = 2e7;
 
+/// dst ← (or +=) alpha·lhs·rhs on the lower trapezoid of dst (r × m, r ≥ m: the entries (i, j)
+/// with i ≥ j) only; the strict upper triangle of its top m × m block is left as it was. The
+/// update a descendant sends to a supernode is needed only there (the block's diagonal part is
+/// symmetric), and computing the top square in full would be a third of the update flops on the
+/// ridge meshes (BENCHMARKS.md, "Updates on the lower trapezoid only").
+fn lower_trapezoid_product(dst: MatMut<'_, f64>, accum: Accum, lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>, alpha: f64, par: Par) {
+    use faer::linalg::matmul::triangular::{BlockStructure, matmul as triangular_matmul};
+    let m = dst.ncols();
+    let (top, bottom) = dst.split_at_row_mut(m);
+    let (lhs_top, lhs_bottom) = lhs.split_at_row(m);
+    triangular_matmul(
+        top,
+        BlockStructure::TriangularLower,
+        accum,
+        lhs_top,
+        BlockStructure::Rectangular,
+        rhs,
+        BlockStructure::Rectangular,
+        alpha,
+        par,
+    );
+    if bottom.nrows() > 0 {
+        matmul(bottom, accum, lhs_bottom, rhs, alpha, par);
+    }
+}
+
 /// Why the numeric factorisation stopped: a zero pivot at this permuted index.
 pub(crate) struct ZeroPivot(pub usize);
 
@@ -525,11 +551,11 @@ impl TreePlan {
                 // lower triangle).
                 let mut dest =
                     MatMut::from_column_major_slice_mut(&mut ls[..], nr, hi - lo).submatrix_mut(sc.rows[0], dpat[p0] - s0 - lo, r, mid);
-                matmul(dest.rb_mut(), Accum::Add, ld_below, wt.rb().transpose(), -1.0, kernel_par);
+                lower_trapezoid_product(dest.rb_mut(), Accum::Add, ld_below, wt.rb().transpose(), -1.0, kernel_par);
                 continue;
             }
             let mut t = MatMut::from_column_major_slice_mut(&mut sc.t[..r * mid], r, mid);
-            matmul(t.rb_mut(), Accum::Replace, ld_below, wt.rb().transpose(), 1.0, kernel_par);
+            lower_trapezoid_product(t.rb_mut(), Accum::Replace, ld_below, wt.rb().transpose(), 1.0, kernel_par);
             for jj in 0..mid {
                 let col = (dpat[p0 + jj] - s0 - lo) * nr;
                 let tcol = &sc.t[jj * r..(jj + 1) * r];
