@@ -475,6 +475,8 @@ impl TreePlan {
         let (mut top, mut bot) = block.rb_mut().split_at_row_mut(nc);
         cholesky_in_place(top.rb_mut(), LdltRegularization::default(), par, MemStack::new(&mut sc.mem), dense_params())
             .map_err(|faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }| ZeroPivot(index + s0))?;
+        // faer's layout has zeros above the diagonal block's diagonal, whatever the dense kernel
+        // left there.
         for j in 0..nc {
             for i in 0..j {
                 top[(i, j)] = 0.0;
@@ -546,9 +548,8 @@ impl TreePlan {
             let cols_contiguous = dpat[p0 + mid - 1] - dpat[p0] == mid - 1;
             if rows_contiguous && cols_contiguous {
                 // The update is a dense submatrix of s's block (often, at the top of the tree):
-                // accumulate into it directly. Its part above the diagonal block's diagonal is
-                // written too, and cleared after the dense factorisation (which reads only the
-                // lower triangle).
+                // accumulate into it directly, on its lower trapezoid only (the top of the
+                // update lies on s's diagonal block, whose lower triangle alone is read).
                 let mut dest =
                     MatMut::from_column_major_slice_mut(&mut ls[..], nr, hi - lo).submatrix_mut(sc.rows[0], dpat[p0] - s0 - lo, r, mid);
                 lower_trapezoid_product(dest.rb_mut(), Accum::Add, ld_below, wt.rb().transpose(), -1.0, kernel_par);
