@@ -442,8 +442,9 @@ fn shift_invert_run(m: crate::modes::Modes) -> ShiftInvertRun {
 }
 
 /// Newton's factorisation of the projected Hessian at the rest guess (shifted by 1e-8 of the
-/// diagonal scale): symbolic analysis + numeric LDLᵀ (twice: the first and a repeated one) with faer's AMD and with METIS's nested
-/// dissection (Newton's order, `solve::ordering`), alternating, `repeat` times each (at least once), medians, at each thread count.
+/// diagonal scale): symbolic analysis + numeric LDLᵀ (twice: the first and a repeated one) with
+/// faer's AMD and with METIS's nested dissection (Newton's order, `solve::ordering`),
+/// alternating, `repeat` times each (at least once), medians, at each thread count.
 ///
 /// # Errors
 /// A configuration that cannot be built, a thread count of 0 (bad input), a pool that cannot

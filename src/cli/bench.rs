@@ -42,8 +42,9 @@ pub struct BenchArgs {
     #[arg(long, default_value = "plain")]
     pub metric: String,
     /// Instead of assembly: the Newton factorisation of the projected Hessian at the start guess,
-    /// symbolic analysis + numeric LDLᵀ, with faer's AMD ordering and with METIS's nested
-    /// dissection (Newton's), side by side (alternating, --repeat times each, median).
+    /// symbolic analysis + numeric LDLᵀ (the first and a repeated one, as in Newton), with faer's
+    /// AMD ordering and with METIS's nested dissection (Newton's), side by side (alternating,
+    /// --repeat times each, median); with nnz(L), the Gflop of one factorisation and the rate.
     #[arg(long, conflicts_with_all = ["solvers", "modes"])]
     pub factor: bool,
     /// Instead of assembly: how far one mesh scales here — build, one gradient, one Hessian, the

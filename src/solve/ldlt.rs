@@ -45,7 +45,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side, Spec};
 
-use super::supernodal::{TreePlan, ZeroPivot};
+use super::supernodal::{TreePlan, ZeroPivot, supernode_flops};
 
 /// Pivot signs of D in A + σI = L D Lᵀ (Sylvester: eigenvalue counts of A + σI).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -392,21 +392,17 @@ impl SparseLdlt {
         self.l_values.len()
     }
 
-    /// Floating-point operations of one numeric factorisation (supernodal: per supernode of c
-    /// columns and p rows below its diagonal block, c³/3 for the block, p·c² for the rows below
-    /// it and p²·c for the update it sends; simplicial: Σ over columns of the squared column
-    /// count). For rates in the benchmarks.
+    /// Floating-point operations of one numeric factorisation (supernodal: Σ over supernodes of
+    /// `supernodal::supernode_flops`, c³/3 + p·c² + p²·c for c columns and p rows below the
+    /// diagonal block; simplicial: Σ over columns of the squared column count). For rates in the
+    /// benchmarks.
     pub fn factor_flops(&self) -> f64 {
         match self.symbolic.raw() {
             SymbolicCholeskyRaw::Supernodal(sym) => {
                 let begin = sym.supernode_begin();
                 let below = sym.nnz_per_super();
                 (0..sym.n_supernodes())
-                    .map(|s| {
-                        let c = (if s + 1 < begin.len() { begin[s + 1] } else { self.n } - begin[s]) as f64;
-                        let p = below[s] as f64;
-                        c * c * c / 3.0 + p * c * c + p * p * c
-                    })
+                    .map(|s| supernode_flops(if s + 1 < begin.len() { begin[s + 1] } else { self.n } - begin[s], below[s]))
                     .sum()
             }
             SymbolicCholeskyRaw::Simplicial(sym) => {

@@ -125,6 +125,13 @@ fn lower_trapezoid_product(dst: MatMut<'_, f64>, accum: Accum, lhs: MatRef<'_, f
     }
 }
 
+/// Floating-point operations of one supernode of c columns with p rows below its diagonal
+/// block: c³/3 for the dense block, p·c² for the rows below it, p²·c for the update it sends.
+pub(crate) fn supernode_flops(c: usize, p: usize) -> f64 {
+    let (c, p) = (c as f64, p as f64);
+    c * c * c / 3.0 + c * c * p + c * p * p
+}
+
 /// Why the numeric factorisation stopped: a zero pivot at this permuted index.
 pub(crate) struct ZeroPivot(pub usize);
 
@@ -248,9 +255,7 @@ impl TreePlan {
         // updates it sends to its ancestors.
         let mut subtree_work = vec![0.0f64; ns];
         for s in 0..ns {
-            let c = (begin[s + 1] - begin[s]) as f64;
-            let p = pattern_len[s] as f64;
-            subtree_work[s] += c * c * c / 3.0 + c * c * p + c * p * p;
+            subtree_work[s] += supernode_flops(begin[s + 1] - begin[s], pattern_len[s]);
             if parent[s] != usize::MAX {
                 let w = subtree_work[s];
                 subtree_work[parent[s]] += w;
