@@ -41,8 +41,8 @@ pub struct AssemblyBench {
     pub dofs: usize,
     /// Non-zeros of the Hessian pattern.
     pub hessian_nnz: usize,
-    /// Colours of the assembly colouring.
-    pub colors: usize,
+    /// Node partitions of the parallel assembly (one per thread of the pool that built it).
+    pub partitions: usize,
     /// Building the ridge (mesh, sheet, model), in seconds.
     pub setup_s: f64,
     /// One row per thread count, in the order asked for.
@@ -292,7 +292,7 @@ pub fn assembly(config: &RidgeConfig, threads: &[usize], repeat: usize) -> Resul
         triangles: model.sheet().mesh.triangles.len(),
         dofs: n,
         hessian_nnz: model.pattern().nnz(),
-        colors: model.pattern().colors.len(),
+        partitions: model.pattern().partitions.len(),
         setup_s,
         timings,
     })

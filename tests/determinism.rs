@@ -119,6 +119,48 @@ fn assembly_is_bit_identical_across_calls_and_thread_counts() {
     }
 }
 
+/// Assembly is owner-computes over node ranges (one per thread of the pool that builds the
+/// model; energy/assembly.rs): every entry must receive its contributions in element order
+/// whatever the cut, so models cut into 1, 2, 3 and 5 ranges assemble the same bits, each at
+/// its own thread count and all on one thread.
+#[test]
+fn assembly_does_not_depend_on_the_node_partition() {
+    let assemble = |model: &ridgesim::energy::Model, q: &[f64]| {
+        let mut g = vec![0.0; model.n_dofs()];
+        let eg = model.energy_gradient(q, &mut g);
+        let mut g2 = vec![0.0; model.n_dofs()];
+        let mut h = vec![0.0; model.pattern().nnz()];
+        let egh = model.energy_gradient_hessian(q, &mut g2, &mut h, HessianKind::Exact);
+        let mut hp = vec![0.0; model.pattern().nnz()];
+        model.energy_gradient_hessian(q, &mut g2, &mut hp, HessianKind::Projected);
+        ([eg.total, eg.bending, egh.total, egh.stretching], g, g2, h, hp)
+    };
+    let mut reference = None;
+    for parts in [1, 2, 3, 5] {
+        let ridge = with_threads(parts, || ridge(2)).unwrap();
+        let model = &ridge.model;
+        assert_eq!(model.pattern().partitions.len(), parts, "node ranges");
+        // Every element is visited by each range holding one of its nodes, and only there.
+        for (t, e) in model.sheet().elements.iter().enumerate() {
+            for part in &model.pattern().partitions {
+                let touches = e.nodes.iter().any(|n| part.nodes.contains(n));
+                assert_eq!(part.elements.binary_search(&(t as u32)).is_ok(), touches, "element {t}, range {:?}", part.nodes);
+            }
+        }
+        let q: Vec<f64> = ridge.rest_guess().iter().enumerate().map(|(i, v)| v + 1e-3 * ((i as f64 + 1.0) * 0.618034).sin()).collect();
+        let own = with_threads(parts, || assemble(model, &q)).unwrap();
+        let single = with_threads(1, || assemble(model, &q)).unwrap();
+        let reference = reference.get_or_insert_with(|| own.clone());
+        for other in [&own, &single] {
+            assert_eq!(bits(&reference.0), bits(&other.0), "{parts} ranges: energies");
+            assert_eq!(bits(&reference.1), bits(&other.1), "{parts} ranges: gradient");
+            assert_eq!(bits(&reference.2), bits(&other.2), "{parts} ranges: gradient (Hessian pass)");
+            assert_eq!(bits(&reference.3), bits(&other.3), "{parts} ranges: exact Hessian");
+            assert_eq!(bits(&reference.4), bits(&other.4), "{parts} ranges: projected Hessian");
+        }
+    }
+}
+
 #[test]
 fn sheet_construction_is_bit_identical() {
     // Mirror-plane order once came from a HashMap: the constraint bases of corner nodes

@@ -126,8 +126,8 @@ pub fn run(a: BenchArgs) -> Result<(), CliError> {
 fn print_assembly(r: &AssemblyBench, repeat: usize) {
     let c = &r.config;
     println!(
-        "ridgesim {} bench: λ = {:e}, resolution {}: {} nodes, {} dofs, Hessian nnz {} ({} colours), set-up {:.3} s",
-        r.ridgesim_version, c.lambda, c.resolution, r.nodes, r.dofs, r.hessian_nnz, r.colors, r.setup_s
+        "ridgesim {} bench: λ = {:e}, resolution {}: {} nodes, {} dofs, Hessian nnz {} ({} node partitions), set-up {:.3} s",
+        r.ridgesim_version, c.lambda, c.resolution, r.nodes, r.dofs, r.hessian_nnz, r.partitions, r.setup_s
     );
     println!("  threads   energy      energy+grad   energy+grad+Hessian   (best of {repeat})");
     for t in &r.timings {

@@ -3,8 +3,19 @@
 //! The pattern is node-blocked: column (node m, dof c) holds, for each neighbour n of m in
 //! sorted order, the rows of n's dofs. Both triangles are stored. Every element knows, for each
 //! pair of its local nodes, the slot of one in the other's neighbour list, so scattering a value
-//! costs one table lookup. Elements are greedily coloured so that no two elements of one colour
-//! share a node: within a colour they run in parallel and write disjoint entries.
+//! costs one table lookup.
+//!
+//! Parallel assembly is owner-computes: the nodes are cut into contiguous ranges
+//! ([`Partition`]), one worker per range; it evaluates every element touching its nodes, in
+//! element order, and writes only its own nodes' gradient entries and Hessian columns. Elements
+//! straddling two ranges are evaluated twice (a few per cent of them: nodes and elements are
+//! numbered row by row), but each worker walks the mesh in order, so the columns it writes stay
+//! in cache — colouring the elements instead (no two of a colour sharing a node) swept the whole
+//! value array once per colour and left the scatter bound by cache misses. Every entry receives
+//! its contributions in increasing element order whatever the cut, so the sums, hence the
+//! results, do not depend on the number of ranges or threads.
+
+use std::ops::Range;
 
 use crate::sheet::Sheet;
 use crate::vec3::{Mat3, Vec3, dot, mat_vec};
@@ -30,8 +41,27 @@ impl SyncSlice {
     }
 }
 
+/// A contiguous range of nodes whose gradient entries and Hessian columns one worker owns, and
+/// every element that touches one of them, in increasing order.
+#[derive(Clone, Debug)]
+pub struct Partition {
+    /// The owned nodes.
+    pub nodes: Range<usize>,
+    /// Elements with at least one node in `nodes`, increasing.
+    pub elements: Vec<u32>,
+}
+
+impl Partition {
+    /// Whether this partition writes element t's energy: the one owning its first node (each
+    /// element has exactly one such partition, and it visits the element).
+    #[inline]
+    pub fn owns_element(&self, sheet: &Sheet, t: usize) -> bool {
+        self.nodes.contains(&sheet.elements[t].nodes[0])
+    }
+}
+
 /// The node-blocked sparsity pattern of the Hessian in reduced coordinates (both triangles,
-/// sorted rows), the per-element scatter slots and the element colouring.
+/// sorted rows), the per-element scatter slots and the node partitions of parallel assembly.
 pub struct HessianPattern {
     /// Matrix dimension (number of reduced dofs).
     pub n: usize,
@@ -45,13 +75,21 @@ pub struct HessianPattern {
     self_slot: Vec<usize>,
     /// Per element: slot of local node a in the neighbour list of local node b, at [a·6 + b].
     element_slots: Vec<[u32; 36]>,
-    /// Elements grouped by colour.
-    pub colors: Vec<Vec<u32>>,
+    /// Node ranges and their elements, one per assembly worker.
+    pub partitions: Vec<Partition>,
 }
 
 impl HessianPattern {
-    /// The pattern of `sheet`'s elements and a greedy colouring (deterministic: element order).
+    /// The pattern of `sheet`'s elements, its nodes cut into one range per thread of the
+    /// current rayon pool.
     pub fn new(sheet: &Sheet) -> HessianPattern {
+        HessianPattern::with_partitions(sheet, rayon::current_num_threads())
+    }
+
+    /// The pattern with the nodes cut into `parts` ranges (at least one; fewer where the mesh
+    /// is small) of about equal work, counted as element–node incidences. The assembled values
+    /// do not depend on `parts`.
+    pub fn with_partitions(sheet: &Sheet, parts: usize) -> HessianPattern {
         let nn = sheet.n_nodes();
         let mut nbrs: Vec<Vec<usize>> = (0..nn).map(|i| vec![i]).collect();
         for e in &sheet.elements {
@@ -101,23 +139,8 @@ impl HessianPattern {
                 s
             })
             .collect();
-        // Greedy colouring: smallest colour unused by any element sharing a node.
-        let mut node_colors: Vec<Vec<u32>> = vec![Vec::new(); nn];
-        let mut colors: Vec<Vec<u32>> = Vec::new();
-        for (t, e) in sheet.elements.iter().enumerate() {
-            let mut c = 0u32;
-            while e.nodes.iter().any(|&n| node_colors[n].contains(&c)) {
-                c += 1;
-            }
-            if c as usize == colors.len() {
-                colors.push(Vec::new());
-            }
-            colors[c as usize].push(t as u32);
-            for &n in &e.nodes {
-                node_colors[n].push(c);
-            }
-        }
-        HessianPattern { n: sheet.n_dofs, col_ptr, row_idx, nbr_start, row_offset, self_slot, element_slots, colors }
+        let partitions = node_partitions(sheet, parts);
+        HessianPattern { n: sheet.n_dofs, col_ptr, row_idx, nbr_start, row_offset, self_slot, element_slots, partitions }
     }
 
     /// Number of stored entries.
@@ -156,14 +179,16 @@ impl HessianPattern {
         self.col_ptr[sheet.dof_offset[col_node] + c] + self.row_offset[self.nbr_start[col_node] + slot]
     }
 
-    /// Reduce one element's stencil-point gradient and Hessian to its nodes' dofs and add them.
+    /// Reduce one element's stencil-point gradient and Hessian to its nodes' dofs and add those
+    /// of the nodes in `owned` (gradient entries and Hessian columns).
     ///
     /// # Safety
-    /// No other thread may touch the dofs or Hessian columns of this element's nodes.
+    /// No other thread may touch the dofs or Hessian columns of the nodes in `owned`.
     pub(crate) unsafe fn scatter(
         &self,
         sheet: &Sheet,
         t: usize,
+        owned: &Range<usize>,
         grad: &[Vec3; 6],
         hess: Option<&[[Mat3; 6]; 6]>,
         g_out: &SyncSlice,
@@ -173,6 +198,9 @@ impl HessianPattern {
         for (p, pt) in e.points.iter().enumerate() {
             if let Some(pt) = pt {
                 let node = e.nodes[pt.local as usize];
+                if !owned.contains(&node) {
+                    continue;
+                }
                 for c in 0..sheet.dof_count[node] as usize {
                     unsafe { g_out.add(sheet.dof_offset[node] + c, dot(pt.jac[c], grad[p])) };
                 }
@@ -187,6 +215,9 @@ impl HessianPattern {
             for (q, qq) in e.points.iter().enumerate() {
                 let Some(qq) = qq else { continue };
                 let nb = e.nodes[qq.local as usize];
+                if !owned.contains(&nb) {
+                    continue;
+                }
                 let kb = sheet.dof_count[nb] as usize;
                 let slot = slots[pp.local as usize * 6 + qq.local as usize] as usize;
                 for d in 0..kb {
@@ -229,4 +260,42 @@ impl HessianPattern {
             }
         }
     }
+}
+
+/// Cut the nodes into at most `parts` contiguous ranges of about equal element–node incidence
+/// count, each with the elements touching it (see the module documentation).
+fn node_partitions(sheet: &Sheet, parts: usize) -> Vec<Partition> {
+    let nn = sheet.n_nodes();
+    let mut incidence = vec![0usize; nn];
+    for e in &sheet.elements {
+        for &n in &e.nodes {
+            incidence[n] += 1;
+        }
+    }
+    let total: usize = incidence.iter().sum();
+    // Ranges below a few hundred nodes would evaluate most of their elements twice.
+    let parts = parts.clamp(1, (nn / 256).max(1));
+    let mut cuts = vec![0usize];
+    let mut acc = 0usize;
+    for (n, &c) in incidence.iter().enumerate() {
+        acc += c;
+        if cuts.len() < parts && acc * parts >= total * cuts.len() {
+            cuts.push(n + 1);
+        }
+    }
+    cuts.push(nn);
+    cuts.dedup();
+    let mut partitions: Vec<Partition> = cuts.windows(2).map(|w| Partition { nodes: w[0]..w[1], elements: Vec::new() }).collect();
+    let owner = |n: usize| cuts.partition_point(|&c| c <= n) - 1;
+    let mut touched = Vec::with_capacity(6);
+    for (t, e) in sheet.elements.iter().enumerate() {
+        touched.clear();
+        touched.extend(e.nodes.iter().map(|&n| owner(n)));
+        touched.sort_unstable();
+        touched.dedup();
+        for &k in &touched {
+            partitions[k].elements.push(t as u32);
+        }
+    }
+    partitions
 }

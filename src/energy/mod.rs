@@ -135,7 +135,7 @@ pub struct Model {
     pub load: Option<TipLoad>,
     /// Shell reference state, if any (None: flat sheet).
     pub reference: Option<Reference>,
-    /// Sparsity pattern of the Hessian and the element colouring (private: built from the
+    /// Sparsity pattern of the Hessian and the node partitions of assembly (private: built from the
     /// sheet, and must stay in step with it).
     pattern: HessianPattern,
 }
@@ -166,7 +166,7 @@ impl Model {
         self.sheet.move_plane(plane, point);
     }
 
-    /// Sparsity pattern of the Hessian and the element colouring.
+    /// Sparsity pattern of the Hessian and the node partitions of assembly.
     pub fn pattern(&self) -> &HessianPattern {
         &self.pattern
     }
@@ -334,34 +334,38 @@ impl Model {
         });
         let grad_slice = SyncSlice::new(grad);
         // Element energies land in a per-element buffer and are summed by `sum_chunks` in
-        // element order, as in `energies`: no scheduling-dependent reduction, and the same
-        // summation order whatever the colouring or thread count. Gradient and Hessian entries
-        // receive their contributions colour by colour (within a colour at most one element
-        // writes an entry), so their summation order is fixed too.
+        // element order, as in `energies`: no scheduling-dependent reduction. Each node
+        // partition evaluates the elements touching its nodes in element order and writes only
+        // its own gradient entries and Hessian columns (assembly.rs), so every entry sums its
+        // contributions in element order too, whatever the partition or thread count.
         let n_tri = self.sheet.mesh.triangles.len();
         let mut element_energies = vec![0.0; 2 * n_tri];
         let energy_slice = SyncSlice::new(&mut element_energies);
-        for color in &self.pattern.colors {
-            color.par_iter().for_each(|&t| {
+        self.pattern.partitions.par_iter().for_each(|part| {
+            for &t in &part.elements {
                 let t = t as usize;
-                // SAFETY (both branches): elements of one colour share no node, so they
-                // write disjoint gradient entries and disjoint Hessian columns; element t alone
-                // writes energy slots 2t and 2t + 1.
+                // SAFETY (both branches): partitions own disjoint node ranges, so they write
+                // disjoint gradient entries and Hessian columns; element t's energy slots 2t and
+                // 2t + 1 are written by the one partition that owns its first node.
                 let (eb, es) = if want_h {
                     let out = self.element(t, &x, kind, geo_stress.map(|s| &s[t]));
-                    unsafe { self.pattern.scatter(&self.sheet, t, &out.grad, Some(&out.hess), &grad_slice, hess_slice.as_ref()) };
+                    unsafe {
+                        self.pattern.scatter(&self.sheet, t, &part.nodes, &out.grad, Some(&out.hess), &grad_slice, hess_slice.as_ref())
+                    };
                     (out.bending, out.stretching)
                 } else {
                     let (eb, es, g) = self.element_gradient(t, &x);
-                    unsafe { self.pattern.scatter(&self.sheet, t, &g, None, &grad_slice, None) };
+                    unsafe { self.pattern.scatter(&self.sheet, t, &part.nodes, &g, None, &grad_slice, None) };
                     (eb, es)
                 };
-                unsafe {
-                    energy_slice.add(2 * t, eb);
-                    energy_slice.add(2 * t + 1, es);
+                if part.owns_element(&self.sheet, t) {
+                    unsafe {
+                        energy_slice.add(2 * t, eb);
+                        energy_slice.add(2 * t + 1, es);
+                    }
                 }
-            });
-        }
+            }
+        });
         let (eb, es) = crate::parallel::sum_chunks(n_tri, (0.0, 0.0), |t| (element_energies[2 * t], element_energies[2 * t + 1]), add_pair);
         let mut total = Energies { bending: eb, stretching: es, ..Default::default() };
         if let Some(load) = self.load.as_ref().filter(|l| l.strength > 0.0) {
