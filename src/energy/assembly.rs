@@ -18,7 +18,7 @@
 use std::ops::Range;
 
 use crate::sheet::Sheet;
-use crate::vec3::{Mat3, Vec3, dot, mat_vec};
+use crate::vec3::{IDENTITY, Mat3, Vec3, dot, mat_vec};
 
 /// A slice that parallel workers may write at disjoint indices.
 pub(crate) struct SyncSlice {
@@ -208,6 +208,9 @@ impl HessianPattern {
         }
         let (Some(hess), Some(h_out)) = (hess, h_out) else { return };
         let slots = &self.element_slots[t];
+        // A free node's basis is the identity (`Sheet::new`): between two such points the block
+        // is added as it is (the same values the products give: they only add zeros).
+        let free = e.points.map(|pt| pt.is_some_and(|pt| pt.jac == IDENTITY));
         for (p, pp) in e.points.iter().enumerate() {
             let Some(pp) = pp else { continue };
             let na = e.nodes[pp.local as usize];
@@ -220,6 +223,16 @@ impl HessianPattern {
                 }
                 let kb = sheet.dof_count[nb] as usize;
                 let slot = slots[pp.local as usize * 6 + qq.local as usize] as usize;
+                if free[p] && free[q] {
+                    let h = &hess[p][q];
+                    for d in 0..3 {
+                        let pos = self.position(sheet, nb, d, slot);
+                        for c in 0..3 {
+                            unsafe { h_out.add(pos + c, h[c][d]) };
+                        }
+                    }
+                    continue;
+                }
                 for d in 0..kb {
                     // H_pq J_q[:, d], then J_p[:, c]ᵀ of it.
                     let hj = mat_vec(&hess[p][q], qq.jac[d]);

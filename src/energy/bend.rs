@@ -165,16 +165,23 @@ pub fn evaluate(
         }
         wz
     };
-    for a in 0..6 {
+    // H_ab = Σ_kl W_kl ∇_a z_k ∇_b z_lᵀ = Σ_k ∇_a z_k (W∇_b z)_kᵀ: W applied to the gradients
+    // once (W symmetric, so H_ba = H_abᵀ and only a ≤ b is summed).
+    let mut wgz = [[[0.0; 3]; 6]; 3];
+    for k in 0..3 {
         for b in 0..6 {
+            for l in 0..3 {
+                wgz[k][b] = add(wgz[k][b], scale(wz[k][l], gz[l][b]));
+            }
+        }
+    }
+    for a in 0..6 {
+        for b in a..6 {
             let mut h = ZERO3;
             for k in 0..3 {
-                for l in 0..3 {
-                    if wz[k][l] != 0.0 {
-                        mat_axpy(&mut h, wz[k][l], &outer(gz[k][a], gz[l][b]));
-                    }
-                }
+                mat_axpy(&mut h, 1.0, &outer(gz[k][a], wgz[k][b]));
             }
+            hess[b][a] = transpose(&h);
             hess[a][b] = h;
         }
     }
