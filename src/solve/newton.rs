@@ -36,11 +36,24 @@ pub struct NewtonSettings {
     /// decrement is below this fraction of |E| (quadratic convergence and the certificate on
     /// the displacement Hessian).
     pub mixed_until: f64,
+    /// With [`Tangent::Mixed`]: Newton also switches to the true Hessian after an unshifted
+    /// exact step of full length that left the gradient norm below this fraction of its value
+    /// before the step — the quadratic phase has begun, the next step is the last one or none,
+    /// and the mixed tangent factorised there would only hand over to the true Hessian at the
+    /// same state (one factorisation more per run).
+    pub mixed_gradient_drop: f64,
 }
 
 impl Default for NewtonSettings {
     fn default() -> Self {
-        NewtonSettings { switch_decrement: 1e-3, armijo: 1e-4, max_exact_shift: 1e-3, nonmonotone_window: 20, mixed_until: 1e-10 }
+        NewtonSettings {
+            switch_decrement: 1e-3,
+            armijo: 1e-4,
+            max_exact_shift: 1e-3,
+            nonmonotone_window: 20,
+            mixed_until: 1e-10,
+            mixed_gradient_drop: 1e-2,
+        }
     }
 }
 
@@ -507,7 +520,8 @@ pub fn minimize_in(
         if recent.len() > window {
             recent.pop_front();
         }
-        if stresses.is_some() && decrement < newton.mixed_until * e.total.abs() {
+        let quadratic = step_exact && used_shift == 0.0 && alpha == 1.0 && norm(&g) < newton.mixed_gradient_drop * gn;
+        if stresses.is_some() && (decrement < newton.mixed_until * e.total.abs() || quadratic) {
             // Close to the minimum: the true Hessian from here (quadratic convergence, and the
             // last factorisation is the certificate's matrix).
             stresses = None;
