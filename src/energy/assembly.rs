@@ -6,7 +6,7 @@
 //! costs one table lookup.
 //!
 //! Parallel assembly is owner-computes: the nodes are cut into contiguous ranges
-//! ([`Partition`]), one worker per range; it evaluates every element touching its nodes, in
+//! (`Partition`), one worker per range; it evaluates every element touching its nodes, in
 //! element order, and writes only its own nodes' gradient entries and Hessian columns. Elements
 //! straddling two ranges are evaluated twice (a few per cent of them: nodes and elements are
 //! numbered row by row), but each worker walks the mesh in order, so the columns it writes stay
