@@ -510,7 +510,8 @@ pub fn minimize_in(
         std::mem::swap(&mut q, &mut trial);
         std::mem::swap(&mut g, &mut g_trial);
         e = et;
-        history.push(IterationRecord { iteration, energy: e.total, gradient_norm: norm(&g), step: alpha, shift, exact: step_exact });
+        let gn_after = norm(&g);
+        history.push(IterationRecord { iteration, energy: e.total, gradient_norm: gn_after, step: alpha, shift, exact: step_exact });
         let decrement = -0.5 * slope;
         if !exact && decrement < newton.switch_decrement * e.total.abs().max(1e-300) && alpha == 1.0 {
             exact = true;
@@ -520,7 +521,7 @@ pub fn minimize_in(
         if recent.len() > window {
             recent.pop_front();
         }
-        let quadratic = step_exact && used_shift == 0.0 && alpha == 1.0 && norm(&g) < newton.mixed_gradient_drop * gn;
+        let quadratic = step_exact && used_shift == 0.0 && alpha == 1.0 && gn_after < newton.mixed_gradient_drop * gn;
         if stresses.is_some() && (decrement < newton.mixed_until * e.total.abs() || quadratic) {
             // Close to the minimum: the true Hessian from here (quadratic convergence, and the
             // last factorisation is the certificate's matrix).
