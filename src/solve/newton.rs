@@ -42,6 +42,11 @@ pub struct NewtonSettings {
     /// and the mixed tangent factorised there would only hand over to the true Hessian at the
     /// same state (one factorisation more per run).
     pub mixed_gradient_drop: f64,
+    /// With [`Tangent::Mixed`] (relaxation; load paths keep the displacement Newton unchanged):
+    /// the longest step, in units of the shifted Newton step, that a shifted exact step is
+    /// extended to while the energy along it still falls ([`extend_step`]; docs/model.md §5);
+    /// 1 = never extended.
+    pub max_shifted_extension: f64,
 }
 
 impl Default for NewtonSettings {
@@ -53,6 +58,7 @@ impl Default for NewtonSettings {
             nonmonotone_window: 20,
             mixed_until: 1e-10,
             mixed_gradient_drop: 1e-2,
+            max_shifted_extension: 16.0,
         }
     }
 }
@@ -189,6 +195,86 @@ pub(crate) fn lowest_mode(ldlt: &mut SparseLdlt, n: usize, par: faer::Par) -> Ve
         previous = l;
     }
     v
+}
+
+/// The energy along one search line q + αd, for [`extend_step`].
+pub(crate) trait LineProbe {
+    /// Evaluates the energy and its slope along the line, dE/dα = g(q + αd)ᵀd, at α (into a
+    /// scratch state).
+    fn probe(&mut self, alpha: f64) -> (f64, f64);
+    /// Makes the state last probed the accepted one.
+    fn keep(&mut self);
+}
+
+/// Extends an accepted step of full length along its line while the energy still falls: from the
+/// slopes s₀ at α = 0 and s₁ at α = 1 (energy e₁), the zero of their secant, at most 4 times the
+/// last α and `max_alpha` in all, kept if its energy is below the last kept one by more than
+/// round-off; at most six probes. Returns the α kept (1: none).
+///
+/// Why (docs/model.md §5, BENCHMARKS.md): in the shifted crawl of the last thickness stage at
+/// λ = 1e-6 (the true Hessian K, after the mixed tangent's hand-over, needs σ = 8.8e3) the step
+/// d = −(K + σI)⁻¹g lies almost wholly along near-null directions of K — σ|d|² is 0.97 … 1.0 of
+/// −gᵀd — so the shift alone sets the step's length, and the energy along d is still falling at
+/// α = 1 at 0.97 … 0.99 of its starting slope; its minimum along the line lies at α ≈ 1.3 … 4.
+pub(crate) fn extend_step(probe: &mut impl LineProbe, e1: f64, s0: f64, s1: f64, max_alpha: f64) -> f64 {
+    let roundoff = super::ENERGY_ROUNDOFF * e1.abs();
+    let (mut a_prev, mut s_prev) = (0.0, s0);
+    let (mut a_cur, mut s_cur, mut e_cur) = (1.0, s1, e1);
+    for _ in 0..6 {
+        // Only while the slope is still negative and has not fallen much (else α = 1 is near the
+        // line's minimum already).
+        if !(s_cur < 0.0 && s_prev < s_cur) {
+            break;
+        }
+        let a_next = (a_cur + (a_cur - a_prev) * s_cur / (s_prev - s_cur)).min(4.0 * a_cur).min(max_alpha);
+        if !(a_next > 1.05 * a_cur) {
+            break;
+        }
+        let (e, s) = probe.probe(a_next);
+        if !(e < e_cur - roundoff) {
+            break;
+        }
+        probe.keep();
+        (a_prev, s_prev) = (a_cur, s_cur);
+        (a_cur, s_cur, e_cur) = (a_next, s, e);
+    }
+    a_cur
+}
+
+/// [`LineProbe`] of Newton's line search: probes into `scratch`, keeps by swapping it with the
+/// accepted trial state.
+struct NewtonLine<'a> {
+    model: &'a Model,
+    q: &'a [f64],
+    d: &'a [f64],
+    trial: &'a mut Vec<f64>,
+    g_trial: &'a mut Vec<f64>,
+    energies: &'a mut Energies,
+    scratch: Vec<f64>,
+    g_scratch: Vec<f64>,
+    probed: Option<Energies>,
+}
+
+impl LineProbe for NewtonLine<'_> {
+    fn probe(&mut self, alpha: f64) -> (f64, f64) {
+        for ((x, &a), &b) in self.scratch.iter_mut().zip(self.q).zip(self.d) {
+            *x = a + alpha * b;
+        }
+        let e = self.model.energy_gradient(&self.scratch, &mut self.g_scratch);
+        self.probed = Some(e);
+        if !e.total.is_finite() {
+            return (f64::INFINITY, f64::NAN);
+        }
+        (e.total, dot(&self.g_scratch, self.d))
+    }
+
+    fn keep(&mut self) {
+        if let Some(e) = self.probed.take() {
+            std::mem::swap(self.trial, &mut self.scratch);
+            std::mem::swap(self.g_trial, &mut self.g_scratch);
+            *self.energies = e;
+        }
+    }
 }
 
 /// Outcome of the end-of-run check at a stationary point.
@@ -484,13 +570,31 @@ pub fn minimize_in(
             }
             alpha *= 0.5;
         }
-        let Some(et) = accepted else {
+        let Some(mut et) = accepted else {
             return Err(MinimizeError::LineSearch {
                 iteration,
                 gradient_norm: gn,
                 state: Box::new(partial(q, e, gn, iteration, start, history)),
             });
         };
+        if mixed && step_exact && used_shift > 0.0 && alpha == 1.0 && newton.max_shifted_extension > 1.0 {
+            // A shift-limited step (of the mixed tangent, or of the true Hessian after the hand-over):
+            // extend it while the energy falls.
+            let slope_at_one = dot(&g_trial, &d);
+            let e_one = et.total;
+            let mut line = NewtonLine {
+                model,
+                q: &q,
+                d: &d,
+                trial: &mut trial,
+                g_trial: &mut g_trial,
+                energies: &mut et,
+                scratch: vec![0.0; n],
+                g_scratch: vec![0.0; n],
+                probed: None,
+            };
+            alpha = extend_step(&mut line, e_one, slope, slope_at_one, newton.max_shifted_extension);
+        }
         clock[2] += t_search.elapsed().as_secs_f64();
         if let Some(s) = stresses.as_mut() {
             // The mixed Newton's stress step, scaled by the line search like the displacement
@@ -656,6 +760,69 @@ mod tests {
         assert_eq!(plan.tried, Some(100.0));
         s.record(plan, 100.0);
         assert_eq!((s.hold, s.backoff), (0, 0));
+    }
+
+    /// A line given by its energy function and slope, counting the probes and keeps.
+    struct Line<E: Fn(f64) -> f64, S: Fn(f64) -> f64> {
+        energy: E,
+        slope: S,
+        probes: Vec<f64>,
+        kept: Option<f64>,
+    }
+
+    impl<E: Fn(f64) -> f64, S: Fn(f64) -> f64> super::LineProbe for Line<E, S> {
+        fn probe(&mut self, alpha: f64) -> (f64, f64) {
+            self.probes.push(alpha);
+            ((self.energy)(alpha), (self.slope)(alpha))
+        }
+        fn keep(&mut self) {
+            self.kept = self.probes.last().copied();
+        }
+    }
+
+    fn line<E: Fn(f64) -> f64, S: Fn(f64) -> f64>(energy: E, slope: S) -> Line<E, S> {
+        Line { energy, slope, probes: Vec::new(), kept: None }
+    }
+
+    #[test]
+    fn a_step_is_extended_to_the_minimum_of_a_quadratic_line_and_not_beyond_the_cap() {
+        // E(α) = 10 − α + α²/6: minimum at α = 3; the secant of the slopes lands on it at once.
+        let (e, s) = (|a: f64| 10.0 - a + a * a / 6.0, |a: f64| -1.0 + a / 3.0);
+        let mut l = line(e, s);
+        let a = super::extend_step(&mut l, e(1.0), s(0.0), s(1.0), 16.0);
+        assert!((a - 3.0).abs() < 1e-12, "{a}");
+        assert_eq!(l.kept, Some(a));
+        assert_eq!(l.probes.len(), 1, "the slope there is zero: no further probe");
+        // The same line with the cap at 2: stops at 2, still a decrease.
+        let mut l = line(e, s);
+        let a = super::extend_step(&mut l, e(1.0), s(0.0), s(1.0), 2.0);
+        assert_eq!(a, 2.0);
+        assert!(e(2.0) < e(1.0));
+        // A full Newton step on an exact quadratic (minimum at α = 1) is left alone, unprobed.
+        let mut l = line(|a: f64| (a - 1.0).powi(2), |a: f64| 2.0 * (a - 1.0));
+        assert_eq!(super::extend_step(&mut l, 0.0, -2.0, 0.0, 16.0), 1.0);
+        assert!(l.probes.is_empty() && l.kept.is_none());
+    }
+
+    #[test]
+    fn a_shift_limited_step_on_a_quartic_line_is_extended_within_four_times_and_kept_only_lower() {
+        // The crawl's line (docs/model.md §5): E(α) = −α + 0.03 α⁴/4, slope −0.97 at α = 1 (the
+        // measured 0.97 … 0.99 of the start), minimum at α = 33^{1/3} ≈ 3.2.
+        let (e, s) = (|a: f64| -a + 0.0075 * a.powi(4), |a: f64| -1.0 + 0.03 * a.powi(3));
+        let mut l = line(e, s);
+        let a = super::extend_step(&mut l, e(1.0), s(0.0), s(1.0), 16.0);
+        assert_eq!(a, 4.0, "the secant's 33 is cut to four times the step");
+        assert!(e(a) < e(1.0) - 1.0, "{} against {}", e(a), e(1.0));
+        assert!(s(a) > 0.0, "the minimum is bracketed: stop");
+        // Where the energy rises at the probe (a wall beyond α = 1.5), nothing is kept.
+        let wall = |a: f64| if a > 1.5 { 1e3 } else { -a };
+        let mut l = line(wall, |_| -1.0 + 1e-3);
+        assert_eq!(super::extend_step(&mut l, wall(1.0), -1.0, -1.0 + 1e-3, 16.0), 1.0);
+        assert_eq!((l.probes.len(), l.kept), (1, None));
+        // A non-finite probe (the line search's overflow) counts as a rise.
+        let mut l = line(|_| f64::INFINITY, |_| f64::NAN);
+        assert_eq!(super::extend_step(&mut l, -1.0, -1.0, -0.9, 16.0), 1.0);
+        assert!(l.kept.is_none());
     }
 
     #[test]
