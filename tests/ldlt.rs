@@ -785,3 +785,50 @@ fn factor_flops_count_dense_blocks() {
         assert!((flops - expected).abs() <= 1e-12 * expected, "{variant:?}: {flops} flops, expected {expected}");
     }
 }
+
+#[test]
+fn a_shift_search_factorisation_says_positive_definite_or_not_on_both_paths() {
+    let mut rng = Rng(2031);
+    let p = grid_pattern(20, 15, true, 10, &mut rng);
+    let spd = spd_values(&p, &mut rng);
+    let ev = sorted_eigenvalues(&spd);
+    // A local negative pivot (one diagonal entry made very negative) and a global one (the whole
+    // matrix shifted just below its lowest eigenvalue: exactly one negative eigenvalue).
+    let mut local = spd.clone();
+    let j = p.n / 3;
+    for k in local.col_ptr[j]..local.col_ptr[j + 1] {
+        if local.row_idx[k] == j {
+            local.val[k] = -1e3;
+        }
+    }
+    let just_below = -ev[0] - 0.25 * (ev[1] - ev[0]);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    pool.install(|| {
+        for par in [Par::Seq, Par::rayon(2)] {
+            let mut full = analyse(&spd, Variant::Supernodal);
+            let mut search = analyse(&spd, Variant::Supernodal);
+            for (a, shift, positive) in [(&spd, 0.0, true), (&local, 0.0, false), (&spd, just_below, false), (&spd, -ev[0] + 1e-3, true)] {
+                let inertia = full.factorize(a.mat(), shift, par).expect("factorize");
+                assert_eq!(inertia.negative == 0, positive, "{par:?} shift {shift}: {inertia:?}");
+                let found = search.factorize_if_positive(a.mat(), shift, par).expect("factorize_if_positive");
+                assert_eq!(found.is_some(), positive, "{par:?} shift {shift}");
+                if let Some(i) = found {
+                    // The whole factorisation, as factorize gives it: the same inertia, the same solves.
+                    assert_eq!(i, inertia);
+                    let b = random_rhs(p.n, &mut rng);
+                    let (mut x, mut y) = (b.clone(), b.clone());
+                    full.solve_in_place(&mut x, par);
+                    search.solve_in_place(&mut y, par);
+                    assert_eq!(x, y, "{par:?} shift {shift}: the same factor");
+                    assert!(rel_residual(a, shift, &y, &b) < 1e-9);
+                }
+            }
+            if !matches!(par, Par::Seq) {
+                assert!(search.is_tree_parallel(), "the early stop is on the tree-parallel path");
+            }
+            // After a stop the workspace factorises again as ever.
+            assert!(search.factorize_if_positive(local.mat(), 0.0, par).unwrap().is_none());
+            assert_eq!(search.factorize(local.mat(), 0.0, par).unwrap(), full.factorize(local.mat(), 0.0, par).unwrap());
+        }
+    });
+}

@@ -45,7 +45,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side, Spec};
 
-use super::supernodal::{TreePlan, ZeroPivot, supernode_flops};
+use super::supernodal::{Stopped, TreePlan, supernode_flops};
 
 /// Pivot signs of D in A + σI = L D Lᵀ (Sylvester: eigenvalue counts of A + σI).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -250,6 +250,41 @@ impl SparseLdlt {
     /// until a factorization succeeds). A pattern different from the analysed one gives
     /// `Err(LdltError::Symbolic)`.
     pub fn factorize(&mut self, a: SparseColMatRef<'_, usize, f64>, shift: f64, par: Par) -> Result<Inertia, LdltError> {
+        Ok(self.factorize_inner(a, shift, par, false)?.expect("a factorisation without the early stop runs to the end"))
+    }
+
+    /// [`SparseLdlt::factorize`] for a shift search, which needs only to know whether A + shift·I
+    /// is positive definite: `Ok(None)` when it has a negative pivot. With more than one thread
+    /// the factorisation then stops at the first supernode found with a negative pivot (on the
+    /// meshes here a failed shift try costs a few per cent of a whole one, BENCHMARKS.md); on one
+    /// thread it runs to the end. After `Ok(None)` there is no factorisation to solve with
+    /// (as after an error); `Ok(Some(inertia))` is the whole positive definite factorisation,
+    /// exactly as [`SparseLdlt::factorize`] gives it.
+    pub fn factorize_if_positive(
+        &mut self,
+        a: SparseColMatRef<'_, usize, f64>,
+        shift: f64,
+        par: Par,
+    ) -> Result<Option<Inertia>, LdltError> {
+        let inertia = self.factorize_inner(a, shift, par, true)?;
+        match inertia {
+            Some(i) if i.negative == 0 => Ok(Some(i)),
+            _ => {
+                self.factorized = false;
+                Ok(None)
+            }
+        }
+    }
+
+    /// The numeric factorisation; `Ok(None)` only with `stop_at_negative`, where the tree
+    /// factorisation stopped at a negative pivot.
+    fn factorize_inner(
+        &mut self,
+        a: SparseColMatRef<'_, usize, f64>,
+        shift: f64,
+        par: Par,
+        stop_at_negative: bool,
+    ) -> Result<Option<Inertia>, LdltError> {
         self.factorized = false;
         self.factorizations += 1;
         let n = self.n;
@@ -286,16 +321,21 @@ impl SparseLdlt {
         }
         if n == 0 {
             self.factorized = true;
-            return Ok(Inertia { negative: 0, zero: 0, positive: 0 });
+            return Ok(Some(Inertia { negative: 0, zero: 0, positive: 0 }));
         }
 
         if self.tree_plan(par).is_some() {
             let tree = self.tree.as_ref().and_then(Option::as_ref).expect("tree plan present");
-            tree.factorize(&self.values, &mut self.l_values, par)
-                .map_err(|ZeroPivot(index)| LdltError::Breakdown(format!("zero or non-finite pivot at (permuted) index {index}")))?;
+            match tree.factorize(&self.values, &mut self.l_values, par, stop_at_negative) {
+                Ok(()) => {}
+                Err(Stopped::Negative) => return Ok(None),
+                Err(Stopped::ZeroPivot(index)) => {
+                    return Err(LdltError::Breakdown(format!("zero or non-finite pivot at (permuted) index {index}")));
+                }
+            }
             let inertia = self.read_inertia()?;
             self.factorized = true;
-            return Ok(inertia);
+            return Ok(Some(inertia));
         }
         self.ensure_scratch(par);
         let a_shifted = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
@@ -313,7 +353,7 @@ impl SparseLdlt {
 
         let inertia = self.read_inertia()?;
         self.factorized = true;
-        Ok(inertia)
+        Ok(Some(inertia))
     }
 
     /// Solve (A + shift I) x = rhs in place with the last factorization.

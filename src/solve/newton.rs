@@ -138,7 +138,8 @@ impl LaggedShift {
 }
 
 /// Factorize H + σI with the smallest σ ∈ {0, σ₀, 10σ₀, …} (σ₀ = [`SHIFT_FLOOR`]·scale) that
-/// gives no negative pivot, up to `max_shift`. None when even that fails.
+/// gives no negative pivot, up to `max_shift`. None when even that fails. A failed try stops at
+/// its first negative pivot ([`SparseLdlt::factorize_if_positive`]).
 pub(crate) fn factorize_positive(
     ldlt: &mut SparseLdlt,
     model: &Model,
@@ -147,9 +148,9 @@ pub(crate) fn factorize_positive(
     scale: f64,
     par: faer::Par,
 ) -> Result<Option<(f64, Inertia)>, MinimizeError> {
-    match ldlt.factorize(model.pattern().matrix_ref(values), 0.0, par) {
-        Ok(inertia) if inertia.negative == 0 => Ok(Some((0.0, inertia))),
-        Ok(_) | Err(LdltError::Breakdown(_)) => factorize_shifted_from(ldlt, model, values, SHIFT_FLOOR * scale, max_shift, par),
+    match ldlt.factorize_if_positive(model.pattern().matrix_ref(values), 0.0, par) {
+        Ok(Some(inertia)) => Ok(Some((0.0, inertia))),
+        Ok(None) | Err(LdltError::Breakdown(_)) => factorize_shifted_from(ldlt, model, values, SHIFT_FLOOR * scale, max_shift, par),
         Err(e) => Err(MinimizeError::Linear(e.to_string())),
     }
 }
@@ -168,9 +169,9 @@ pub(crate) fn factorize_shifted_from(
     let a = model.pattern().matrix_ref(values);
     let mut shift = start_shift;
     while shift <= max_shift && shift.is_finite() {
-        match ldlt.factorize(a, shift, par) {
-            Ok(inertia) if inertia.negative == 0 => return Ok(Some((shift, inertia))),
-            Ok(_) | Err(LdltError::Breakdown(_)) => shift *= 10.0,
+        match ldlt.factorize_if_positive(a, shift, par) {
+            Ok(Some(inertia)) => return Ok(Some((shift, inertia))),
+            Ok(None) | Err(LdltError::Breakdown(_)) => shift *= 10.0,
             Err(e) => return Err(MinimizeError::Linear(e.to_string())),
         }
     }

@@ -30,6 +30,7 @@ use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::sparse::linalg::cholesky::supernodal::SymbolicSupernodalCholesky;
 use faer::{Accum, MatMut, MatRef, Par, Spec};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// A raw pointer to the factor values shared by the subtree tasks. Every supernode's block is
 /// written by exactly one task and read by others only after that task finished (rayon's scope
@@ -134,6 +135,15 @@ pub(crate) fn supernode_flops(c: usize, p: usize) -> f64 {
 
 /// Why the numeric factorisation stopped: a zero pivot at this permuted index.
 pub(crate) struct ZeroPivot(pub usize);
+
+/// Why [`TreePlan::factorize`] stopped before the end.
+pub(crate) enum Stopped {
+    /// A zero or non-finite pivot at this permuted index.
+    ZeroPivot(usize),
+    /// A negative pivot, with `stop_at_negative` (the matrix is not positive definite; the
+    /// factor is incomplete).
+    Negative,
+}
 
 fn dense_params() -> Spec<LdltParams, f64> {
     Default::default()
@@ -417,26 +427,48 @@ impl TreePlan {
     }
 
     /// Numeric LDLᵀ of the permuted A (its compact `values`, both triangles stored, only the
-    /// lower read) into `l_values` (faer's supernodal layout).
-    pub(crate) fn factorize(&self, values: &[f64], l_values: &mut [f64], par: Par) -> Result<(), ZeroPivot> {
+    /// lower read) into `l_values` (faer's supernodal layout). With `stop_at_negative` the
+    /// factorisation stops at the first supernode with a negative pivot (a shift search needs to
+    /// know only whether A is positive definite; on the meshes here the first negative pivots lie
+    /// in subtrees holding 0.1–2.5% of the work, BENCHMARKS.md).
+    pub(crate) fn factorize(&self, values: &[f64], l_values: &mut [f64], par: Par, stop_at_negative: bool) -> Result<(), Stopped> {
         let shared = SharedValues(l_values.as_mut_ptr());
         let failed: Mutex<Option<usize>> = Mutex::new(None);
+        let negative = AtomicBool::new(false);
         let task = |s: usize, par: Par, scratch: &mut Scratch| {
-            if failed.lock().map(|f| f.is_some()).unwrap_or(true) {
+            if negative.load(Ordering::Relaxed) || failed.lock().map(|f| f.is_some()).unwrap_or(true) {
                 return;
             }
             // SAFETY: see `SharedValues`: s's block is written only here, its descendants' blocks
             // were finished before this task started and are only read.
-            if let Err(ZeroPivot(i)) = unsafe { self.factor_supernode(shared, values, s, par, scratch) } {
-                let mut f = failed.lock().unwrap_or_else(|e| e.into_inner());
-                *f = Some(f.map_or(i, |j: usize| j.min(i)));
+            match unsafe { self.factor_supernode(shared, values, s, par, scratch) } {
+                Err(ZeroPivot(i)) => {
+                    let mut f = failed.lock().unwrap_or_else(|e| e.into_inner());
+                    *f = Some(f.map_or(i, |j: usize| j.min(i)));
+                }
+                // SAFETY: s's block was just finished by this task.
+                Ok(()) if stop_at_negative && unsafe { self.has_negative_pivot(shared, s) } => negative.store(true, Ordering::Relaxed),
+                Ok(()) => {}
             }
         };
         self.schedule(par, true, 1, &task);
         match failed.into_inner().unwrap_or_else(|e| e.into_inner()) {
-            Some(i) => Err(ZeroPivot(i)),
+            Some(i) => Err(Stopped::ZeroPivot(i)),
+            None if negative.into_inner() => Err(Stopped::Negative),
             None => Ok(()),
         }
+    }
+
+    /// Whether supernode s's finished block has a negative pivot (D on its diagonal).
+    ///
+    /// # Safety
+    /// s's block is finished and no one writes it.
+    unsafe fn has_negative_pivot(&self, l: SharedValues, s: usize) -> bool {
+        let nc = self.begin[s + 1] - self.begin[s];
+        let nr = nc + self.pattern(s).len();
+        // SAFETY: the caller's contract.
+        let ls = unsafe { std::slice::from_raw_parts(l.0.add(self.value_ptr[s]) as *const f64, self.value_ptr[s + 1] - self.value_ptr[s]) };
+        (0..nc).any(|j| ls[j * nr + j] < 0.0)
     }
 
     /// # Safety
