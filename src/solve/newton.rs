@@ -44,7 +44,7 @@ pub struct NewtonSettings {
     pub mixed_gradient_drop: f64,
     /// With [`Tangent::Mixed`] (relaxation; load paths keep the displacement Newton unchanged):
     /// the longest step, in units of the shifted Newton step, that a shifted exact step is
-    /// extended to while the energy along it still falls ([`extend_step`]; docs/model.md §5);
+    /// extended to while the energy along it still falls (`extend_step`; docs/model.md §5);
     /// 1 = never extended.
     pub max_shifted_extension: f64,
 }
