@@ -222,8 +222,8 @@ pub(crate) fn extend_step(probe: &mut impl LineProbe, e1: f64, s0: f64, s1: f64,
     let (mut a_prev, mut s_prev) = (0.0, s0);
     let (mut a_cur, mut s_cur, mut e_cur) = (1.0, s1, e1);
     for _ in 0..6 {
-        // Only while the slope is still negative and has not fallen much (else α = 1 is near the
-        // line's minimum already).
+        // Only while the slope is still negative and rising towards zero, so that the zero of the
+        // secant lies ahead (at a line minimum, or past one, there is nothing to extend).
         if !(s_cur < 0.0 && s_prev < s_cur) {
             break;
         }
