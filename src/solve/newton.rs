@@ -251,8 +251,8 @@ struct NewtonLine<'a> {
     trial: &'a mut Vec<f64>,
     g_trial: &'a mut Vec<f64>,
     energies: &'a mut Energies,
-    scratch: Vec<f64>,
-    g_scratch: Vec<f64>,
+    scratch: &'a mut Vec<f64>,
+    g_scratch: &'a mut Vec<f64>,
     probed: Option<Energies>,
 }
 
@@ -261,7 +261,7 @@ impl LineProbe for NewtonLine<'_> {
         for ((x, &a), &b) in self.scratch.iter_mut().zip(self.q).zip(self.d) {
             *x = a + alpha * b;
         }
-        let e = self.model.energy_gradient(&self.scratch, &mut self.g_scratch);
+        let e = self.model.energy_gradient(self.scratch, self.g_scratch);
         self.probed = Some(e);
         if !e.total.is_finite() {
             return (f64::INFINITY, f64::NAN);
@@ -271,8 +271,8 @@ impl LineProbe for NewtonLine<'_> {
 
     fn keep(&mut self) {
         if let Some(e) = self.probed.take() {
-            std::mem::swap(self.trial, &mut self.scratch);
-            std::mem::swap(self.g_trial, &mut self.g_scratch);
+            std::mem::swap(self.trial, self.scratch);
+            std::mem::swap(self.g_trial, self.g_scratch);
             *self.energies = e;
         }
     }
@@ -405,6 +405,8 @@ pub fn minimize_in(
     let mut last_change = f64::NAN;
     let mut trial = vec![0.0; n];
     let mut g_trial = vec![0.0; n];
+    // The step extension's probe state (`extend_step`), allocated at its first use.
+    let (mut probe_q, mut probe_g) = (Vec::new(), Vec::new());
     // Thin sheets are λ⁻² stiffer in-plane than in bending, so the round-off floor of the gradient
     // norm grows like λ⁻²: a state whose exact Newton decrement is at round-off level of E is as
     // converged as arithmetic allows and is certified too (the gradient norm is still reported).
@@ -583,6 +585,8 @@ pub fn minimize_in(
             // extend it while the energy falls.
             let slope_at_one = dot(&g_trial, &d);
             let e_one = et.total;
+            probe_q.resize(n, 0.0);
+            probe_g.resize(n, 0.0);
             let mut line = NewtonLine {
                 model,
                 q: &q,
@@ -590,8 +594,8 @@ pub fn minimize_in(
                 trial: &mut trial,
                 g_trial: &mut g_trial,
                 energies: &mut et,
-                scratch: vec![0.0; n],
-                g_scratch: vec![0.0; n],
+                scratch: &mut probe_q,
+                g_scratch: &mut probe_g,
                 probed: None,
             };
             alpha = extend_step(&mut line, e_one, slope, slope_at_one, newton.max_shifted_extension);
