@@ -283,6 +283,60 @@ pub fn sag(ridge: &Ridge, x: &[Vec3]) -> f64 {
 /// before and after buckling; the same 0.05 the buckle position uses on the ridge line).
 pub const VERTEX_CORE_RADIUS: f64 = 0.05;
 
+/// Radii (material distance from the nearer vertex, units of X) at which the summaries split the
+/// elastic energy between the vertex cores and the rest of the sheet ([`vertex_core_energies`]).
+pub const VERTEX_CORE_RADII: [f64; 4] = [0.02, VERTEX_CORE_RADIUS, 0.1, 0.2];
+
+/// The elastic energy near the two vertices (docs/model.md §7, "vertex cores"): the triangles
+/// whose material centroid lies within `radius` of either vertex (u = ±½, v = 0).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct VertexCoreEnergy {
+    /// Radius, X (material distance from the nearer vertex).
+    pub radius: f64,
+    /// Bending energy within it, κ.
+    pub bending: f64,
+    /// Stretching energy within it, κ.
+    pub stretching: f64,
+    /// Their sum, κ.
+    pub energy: f64,
+    /// `energy` over the whole sheet's elastic energy (bending + stretching); None where that is
+    /// zero (a shell at rest).
+    pub fraction: Option<f64>,
+}
+
+/// Sum of the per-triangle energies `element_energies` ([bending, stretching]) over the triangles of
+/// `mesh` whose material centroid lies closer than `radius` to one of `centres`.
+pub fn energy_within(mesh: &crate::mesh::Mesh, element_energies: &[[f64; 2]], centres: &[[f64; 2]], radius: f64) -> [f64; 2] {
+    let mut sum = [0.0; 2];
+    for (t, e) in mesh.triangles.iter().zip(element_energies) {
+        let p = t.iter().fold([0.0; 2], |c, &i| [c[0] + mesh.material[i][0] / 3.0, c[1] + mesh.material[i][1] / 3.0]);
+        if centres.iter().any(|c| (p[0] - c[0]).hypot(p[1] - c[1]) < radius) {
+            sum = [sum[0] + e[0], sum[1] + e[1]];
+        }
+    }
+    sum
+}
+
+/// The elastic energy of the state `q` within each radius of [`VERTEX_CORE_RADII`] of the
+/// vertices. Away from the cores the ridge carries energy ∝ α^{7/3} λ^{−1/3} (docs/model.md §9);
+/// the cores are cone-like and scale otherwise (docs/fidelity.md row 5), so the split tells which
+/// part sets a fitted exponent.
+pub fn vertex_core_energies(ridge: &Ridge, q: &[f64]) -> [VertexCoreEnergy; 4] {
+    let sheet = ridge.model.sheet();
+    let fields = ridge.model.triangle_fields(q);
+    let energies: Vec<[f64; 2]> = (0..sheet.mesh.triangles.len())
+        .map(|t| [fields.bending_density[t] * sheet.stretch[t].area, fields.stretching_density[t] * sheet.stretch[t].area])
+        .collect();
+    let total: f64 = energies.iter().map(|e| e[0] + e[1]).sum();
+    let centres = ridge.mesh.vertex_nodes.map(|i| sheet.mesh.material[i]);
+    VERTEX_CORE_RADII.map(|radius| {
+        let [bending, stretching] = energy_within(&sheet.mesh, &energies, &centres, radius);
+        let energy = bending + stretching;
+        let fraction = Some(energy / total).filter(|f| f.is_finite());
+        VertexCoreEnergy { radius, bending, stretching, energy, fraction }
+    })
+}
+
 /// A patch whose peak |ΔC_uu| is below this fraction of the strongest patch's is not counted as
 /// a new ridge (it is a ripple beside one; `NewRidges::weak_patches` counts them).
 pub const WEAK_PATCH_FRACTION: f64 = 0.5;

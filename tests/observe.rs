@@ -226,3 +226,85 @@ fn longitudinal_radius_is_one_over_the_mean_curvature_of_the_middle_half() {
     assert!(straight.longitudinal_radius().is_infinite());
     assert!(ridge_line(vec![], vec![], vec![], vec![]).longitudinal_radius().is_nan());
 }
+
+/// Per-triangle "energies" equal to the material area: the energy within r of the vertices is
+/// then the area of the domain within r of them, known exactly.
+fn unit_density(mesh: &ridgesim::mesh::Mesh) -> Vec<[f64; 2]> {
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| mesh.material[i]);
+            [0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])).abs(), 0.0]
+        })
+        .collect()
+}
+
+#[test]
+fn energy_within_the_vertex_cores_of_a_unit_density_is_the_area_of_the_cores() {
+    use ridgesim::geometry::Flanks;
+    use ridgesim::mesh::MeshSpec;
+    use ridgesim::observe::energy_within;
+    // Short flanks: the domain |u| + |v| ≤ ½ meets each vertex in a right angle, so the cores are
+    // two quarter discs, πr²/2 in all. Long flanks (corner at v = ±1): each vertex's wedge has
+    // half-angle atan(2), so the cores are 2·atan(2)·r² in all.
+    for (flanks, total_area, wedge) in [(Flanks::Short, 0.5, std::f64::consts::FRAC_PI_4), (Flanks::Long, 1.0, 2f64.atan())] {
+        let rm = MeshSpec { lambda: 1e-3, nu: 1.0 / 3.0, flanks, resolution: 3 }.build().unwrap();
+        let density = unit_density(&rm.mesh);
+        let centres = rm.vertex_nodes.map(|i| rm.mesh.material[i]);
+        assert_eq!(centres, [[-0.5, 0.0], [0.5, 0.0]]);
+        let all = energy_within(&rm.mesh, &density, &centres, 10.0);
+        assert!((all[0] - total_area).abs() < 1e-12 && all[1] == 0.0, "{flanks:?}: whole domain {all:?}");
+        assert_eq!(energy_within(&rm.mesh, &density, &centres, 0.0), [0.0, 0.0]);
+        let from_vertex = |p: [f64; 2]| (p[0].abs() - 0.5).hypot(p[1]);
+        for r in ridgesim::observe::VERTEX_CORE_RADII {
+            let exact = 2.0 * wedge * r * r;
+            let got = energy_within(&rm.mesh, &density, &centres, r)[0];
+            // Triangles are assigned by centroid, so only the triangles the circle cuts (a node
+            // on either side) can be misassigned: their area bounds the error. The cut ones are
+            // the mesh spacing wide: the bound is loose (up to half the core at r = 0.02 on this
+            // mesh), the error itself under 5% (2 … 4.5% measured at r ≤ 0.05, < 1% beyond).
+            let cut: f64 = rm
+                .mesh
+                .triangles
+                .iter()
+                .zip(&density)
+                .filter(|(t, _)| {
+                    let d = t.map(|i| from_vertex(rm.mesh.material[i]));
+                    d.iter().any(|&x| x < r) && d.iter().any(|&x| x >= r)
+                })
+                .map(|(_, a)| a[0])
+                .sum();
+            assert!((got / exact - 1.0).abs() < 0.05, "{flanks:?}, r = {r}: {got} vs {exact}");
+            assert!((got - exact).abs() <= cut, "{flanks:?}, r = {r}: {got} vs {exact}, more than the cut triangles' {cut}");
+        }
+        // One vertex alone holds half (the mesh is mirror symmetric about u = 0).
+        let one = energy_within(&rm.mesh, &density, &centres[..1], 0.1)[0];
+        let both = energy_within(&rm.mesh, &density, &centres, 0.1)[0];
+        assert!((2.0 * one / both - 1.0).abs() < 1e-12, "{one} vs {both}");
+    }
+}
+
+#[test]
+fn the_vertex_core_split_of_a_relaxed_ridge_adds_up_to_its_energy() {
+    use ridgesim::config::RidgeConfig;
+    use ridgesim::observe::{VERTEX_CORE_RADII, vertex_core_energies};
+    let ridge = RidgeConfig { lambda: 2e-3, resolution: 1, ..Default::default() }.build().unwrap();
+    let m = ridgesim::solve::relax::Relaxation::default().run(&ridge).unwrap();
+    let split = vertex_core_energies(&ridge, &m.q);
+    let elastic = m.energies.bending + m.energies.stretching;
+    let mut last = 0.0;
+    for (c, r) in split.iter().zip(VERTEX_CORE_RADII) {
+        assert_eq!(c.radius, r);
+        assert!((c.energy - c.bending - c.stretching).abs() <= 1e-14 * elastic);
+        assert!(c.bending > 0.0 && c.stretching > 0.0 && c.energy > last, "{c:?}");
+        let f = c.fraction.unwrap();
+        assert!((f - c.energy / elastic).abs() < 1e-9 && f < 1.0, "{c:?}");
+        last = c.energy;
+    }
+    // The cores of a resting ridge are where its energy concentrates: within 0.05 X of the
+    // vertices (2% of the area) lie far more than 2% of the energy (about half, docs/fidelity.md row 5).
+    assert!(split[1].fraction.unwrap() > 0.3, "{:?}", split[1]);
+    // The summary carries the same split.
+    let s = ridgesim::experiment::relax::RelaxSummary::new(&ridge, &m, &Default::default());
+    assert_eq!(s.vertex_core, Some(split));
+}

@@ -51,6 +51,7 @@ fn smoke_reproduction_writes_the_report_and_reruns_identically() {
     // The resting study is measured at every scale, and its exponent is close to the paper's
     // even on thick sheets (b ≈ −0.31 for λ = 8e-4 … 2e-3 at resolution 1).
     let rest = claims.iter().find(|c| c["id"] == "rest_exponent").expect("rest_exponent");
+    assert!(claims.iter().any(|c| c["id"] == "alpha_exponent_outside_vertex_cores"), "the vertex-core split of the angle study");
     let b = rest["value"].as_f64().expect("measured");
     assert!((-0.40..=-0.25).contains(&b), "E₀ ∝ λ^{b}");
 

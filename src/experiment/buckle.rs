@@ -7,7 +7,7 @@ use crate::analysis::{QuadraticFit, quadratic_fit, quadratic_fit_fixed_e0};
 use crate::config::{Ridge, RidgeConfig};
 use crate::energy::Energies;
 use crate::load::{Checkpoint, LoadPath, LoadRun, LoadSettings, LoadStep};
-use crate::observe::{NewRidges, RidgeProfile, new_ridges, ridge_profile};
+use crate::observe::{NewRidges, RidgeProfile, VertexCoreEnergy, new_ridges, ridge_profile, vertex_core_energies};
 use crate::solve::SolveSettings;
 use serde::{Deserialize, Serialize};
 
@@ -25,6 +25,10 @@ pub struct RestSummary {
     pub longitudinal_radius: Option<f64>,
     /// Peak |ε_ss|/(h C_⊥) along the ridge (midpoint segments left out).
     pub max_ratio: f64,
+    /// The elastic energy within 0.02, 0.05, 0.1 and 0.2 X of the vertices
+    /// ([`crate::observe::vertex_core_energies`]); None in summaries made before 0.3.1.
+    #[serde(default)]
+    pub vertex_core: Option<[VertexCoreEnergy; 4]>,
 }
 
 /// The threshold: the last certified pre-buckled state.
@@ -48,6 +52,10 @@ pub struct ThresholdSummary {
     pub load_precision: f64,
     /// The lowest eigenvalues recorded (`--modes K`).
     pub eigenvalues: Vec<f64>,
+    /// The elastic energy within 0.02, 0.05, 0.1 and 0.2 X of the vertices
+    /// ([`crate::observe::vertex_core_energies`]); None in summaries made before 0.3.1.
+    #[serde(default)]
+    pub vertex_core: Option<[VertexCoreEnergy; 4]>,
 }
 
 /// A state after buckling or at a target Δ.
@@ -256,6 +264,7 @@ pub fn buckle_resumable(
             ridge_width: finite(states[0].profile.ridge_width()),
             longitudinal_radius: finite(states[0].profile.longitudinal_radius()),
             max_ratio: states[0].profile.max_ratio(),
+            vertex_core: Some(vertex_core_energies(ridge, &path.rest.q)),
         },
         steps: path.steps.len(),
         seconds: 0.0,
@@ -288,6 +297,7 @@ pub fn buckle_resumable(
             lowest_eigenvalue: th.lowest_eigenvalue,
             load_precision: bk.load / th.load - 1.0,
             eigenvalues: th.eigenvalues.clone(),
+            vertex_core: Some(vertex_core_energies(ridge, &th.q)),
         });
         summary.buckled_state = Some(StateSummary {
             load: bk.load,

@@ -58,6 +58,10 @@ pub struct RelaxSummary {
     pub midpoint_curvature: Option<f64>,
     /// |C_⊥| λ^{1/3}.
     pub midpoint_curvature_scaled: Option<f64>,
+    /// The elastic energy within 0.02, 0.05, 0.1 and 0.2 X of the vertices
+    /// ([`crate::observe::vertex_core_energies`]); None in summaries made before 0.3.1.
+    #[serde(default)]
+    pub vertex_core: Option<[crate::observe::VertexCoreEnergy; 4]>,
     /// Sheet thickness h in units of X.
     pub thickness_h: f64,
     /// Reduced gradient norm, κ/X.
@@ -111,6 +115,7 @@ impl RelaxSummary {
             midpoint_strain_scaled: finite(mid_strain * c.lambda.powf(-2.0 / 3.0)),
             midpoint_curvature: finite(mid_curvature),
             midpoint_curvature_scaled: finite(mid_curvature * c.lambda.cbrt()),
+            vertex_core: Some(crate::observe::vertex_core_energies(ridge, &m.q)),
             thickness_h: ridge.model.material.thickness(),
             gradient_norm: m.gradient_norm,
             last_energy_change: finite(m.last_energy_change),

@@ -272,6 +272,12 @@ fn worst_spread(groups: &[(f64, Vec<f64>)]) -> Option<(f64, f64)> {
     groups.iter().filter_map(|(l, v)| Some((*l, spread(v)?))).max_by(|a, b| a.1.total_cmp(&b.1))
 }
 
+/// The part of `energy` beyond `observe::VERTEX_CORE_RADIUS` of the vertices, from a summary's
+/// split (None for a summary without one, made before 0.3.1).
+fn outside_vertex_cores(energy: f64, split: Option<&[crate::observe::VertexCoreEnergy; 4]>) -> Option<f64> {
+    split?.iter().find(|c| c.radius == crate::observe::VERTEX_CORE_RADIUS).map(|c| energy - c.energy)
+}
+
 /// Every claim the studies measure, in the order of docs/model.md §9.
 pub fn claims(data: &Data) -> Vec<Claim> {
     let outward = branch(data, Start::Outward);
@@ -408,6 +414,34 @@ pub fn claims(data: &Data) -> Vec<Claim> {
     out.push(
         Claim::new("alpha_threshold_exponent", &format!("threshold energy ∝ α^b, 90°…126°{}", at(&angles)), "b = 2.29", "±0.10", "angles")
             .exponent(fit(&a_th), 2.29, 0.10),
+    );
+    // The split of docs/fidelity.md row 5: the energy away from the vertex cores is the ridge's
+    // (theory α^{7/3}); the cores scale more slowly. Only summaries made since 0.3.1 carry it.
+    let outside = outside_vertex_cores;
+    let o_rest: Option<Vec<(f64, f64)>> =
+        angles.iter().map(|c| Some((alpha(c), outside(c.summary.rest.energy, c.summary.rest.vertex_core.as_ref())?))).collect();
+    let o_th: Option<Vec<(f64, f64)>> = angles
+        .iter()
+        .map(|c| {
+            let t = c.summary.threshold.as_ref()?;
+            Some((alpha(c), outside(t.energy, t.vertex_core.as_ref())?))
+        })
+        .collect();
+    out.push(
+        Claim::new(
+            "alpha_exponent_outside_vertex_cores",
+            &format!("resting energy beyond 0.05 X of the vertices ∝ α^b, 90°…126°{}: the ridge's own exponent", at(&angles)),
+            "theory 7/3 (the paper fits the whole sheet)",
+            "±0.10",
+            "angles",
+        )
+        .exponent(o_rest.as_deref().and_then(fit), 7.0 / 3.0, 0.10)
+        .append_text(
+            o_th.as_deref()
+                .and_then(fit)
+                .filter(|f| f.points >= 3)
+                .map(|f| format!("; threshold {:.3} ± {:.3}", f.exponent, f.exponent_stderr)),
+        ),
     );
     // The exponents approach theory's 7/3 as the sheet thins: the same fits at the thinnest λ of
     // the study (when it is not the paper's).
@@ -776,6 +810,20 @@ mod tests {
         assert_eq!(c.verdict, Verdict::Fail, "an exponent 0.02 off fails a ±0.01 band");
         let two = &pts[..2];
         assert_eq!(Claim::new("x", "q", "p", "b", "s").exponent(fit(two), -0.3, 0.1).verdict, Verdict::Missing, "two points are no fit");
+    }
+
+    #[test]
+    fn the_energy_outside_the_vertex_cores_uses_the_core_radius() {
+        use crate::observe::{VERTEX_CORE_RADII, VertexCoreEnergy};
+        let split = VERTEX_CORE_RADII.map(|radius| VertexCoreEnergy {
+            radius,
+            bending: radius,
+            stretching: 0.5 * radius,
+            energy: 1.5 * radius,
+            fraction: None,
+        });
+        assert_eq!(outside_vertex_cores(10.0, Some(&split)), Some(10.0 - 1.5 * crate::observe::VERTEX_CORE_RADIUS));
+        assert_eq!(outside_vertex_cores(10.0, None), None, "an old summary has no split");
     }
 
     #[test]

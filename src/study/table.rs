@@ -33,6 +33,10 @@ pub struct RelaxHeadline {
     pub midpoint_curvature_scaled: Option<f64>,
     /// Iterations.
     pub iterations: usize,
+    /// Elastic energy within 0.05 X of the vertices (`observe::VERTEX_CORE_RADIUS`), κ; None for
+    /// summaries made before 0.3.1.
+    #[serde(default)]
+    pub energy_vertex_cores: Option<f64>,
 }
 
 /// The headline numbers of a buckle case.
@@ -66,6 +70,13 @@ pub struct BuckleHeadline {
     pub new_ridge_length: Option<f64>,
     /// Load steps.
     pub steps: usize,
+    /// Resting elastic energy within 0.05 X of the vertices (`observe::VERTEX_CORE_RADIUS`), κ;
+    /// None for summaries made before 0.3.1.
+    #[serde(default)]
+    pub energy_rest_vertex_cores: Option<f64>,
+    /// The same at threshold, κ.
+    #[serde(default)]
+    pub energy_threshold_vertex_cores: Option<f64>,
 }
 
 /// The headline numbers of a modes case.
@@ -153,6 +164,11 @@ fn parse<T: for<'de> Deserialize<'de>>(hash: &str, v: serde_json::Value) -> Resu
         .map_err(|e| crate::error::InputError::new("dir", format!("cases/{hash}/summary.json is not this protocol's summary ({e})")).into())
 }
 
+/// The energy within `observe::VERTEX_CORE_RADIUS` of the vertices, from a summary's split.
+fn core_energy(split: Option<&[crate::observe::VertexCoreEnergy; 4]>) -> Option<f64> {
+    split?.iter().find(|c| c.radius == crate::observe::VERTEX_CORE_RADIUS).map(|c| c.energy)
+}
+
 /// The headline numbers, status and wall time of a finished case from its summary.
 pub fn headline(protocol: &Protocol, hash: &str, summary: serde_json::Value) -> Result<(Headline, Status, f64), crate::Error> {
     let ok = |b: bool| if b { Status::Ok } else { Status::NotResult };
@@ -170,6 +186,7 @@ pub fn headline(protocol: &Protocol, hash: &str, summary: serde_json::Value) -> 
                 midpoint_strain_scaled: s.midpoint_strain_scaled,
                 midpoint_curvature_scaled: s.midpoint_curvature_scaled,
                 iterations: s.iterations,
+                energy_vertex_cores: core_energy(s.vertex_core.as_ref()),
             };
             (Headline::Relax(h), ok(s.converged), s.seconds)
         }
@@ -190,6 +207,8 @@ pub fn headline(protocol: &Protocol, hash: &str, summary: serde_json::Value) -> 
                 new_ridges: s.new_ridges.as_ref().map(|n| n.count),
                 new_ridge_length: s.new_ridges.as_ref().and_then(|n| n.ridges.first()).map(|r| r.length),
                 steps: s.steps,
+                energy_rest_vertex_cores: core_energy(s.rest.vertex_core.as_ref()),
+                energy_threshold_vertex_cores: core_energy(th.and_then(|t| t.vertex_core.as_ref())),
             };
             (Headline::Buckle(h), ok(s.buckled), s.seconds)
         }
@@ -312,6 +331,7 @@ impl Table {
                 "midpoint_strain_scaled",
                 "midpoint_curvature_scaled",
                 "iterations",
+                "energy_vertex_cores",
             ]
             .map(String::from)
             .to_vec(),
@@ -329,6 +349,8 @@ impl Table {
                 "new_ridges",
                 "new_ridge_length",
                 "steps",
+                "energy_rest_vertex_cores",
+                "energy_threshold_vertex_cores",
             ]
             .map(String::from)
             .to_vec(),
@@ -351,6 +373,7 @@ impl Table {
                     opt(h.midpoint_strain_scaled),
                     opt(h.midpoint_curvature_scaled),
                     h.iterations.to_string(),
+                    opt(h.energy_vertex_cores),
                 ],
                 Some(Headline::Buckle(h)) => vec![
                     h.energy_rest.to_string(),
@@ -366,6 +389,8 @@ impl Table {
                     h.new_ridges.map_or(String::new(), |n| n.to_string()),
                     opt(h.new_ridge_length),
                     h.steps.to_string(),
+                    opt(h.energy_rest_vertex_cores),
+                    opt(h.energy_threshold_vertex_cores),
                 ],
                 Some(Headline::Modes(h)) => [h.load.to_string(), h.delta.to_string(), h.stable.to_string(), h.converged.to_string()]
                     .into_iter()
@@ -418,6 +443,8 @@ mod tests {
             new_ridges: None,
             new_ridge_length: None,
             steps: 32,
+            energy_rest_vertex_cores: None,
+            energy_threshold_vertex_cores: None,
         })
     }
 
