@@ -21,6 +21,19 @@ pub struct RidgeConfig {
     pub nu: f64,
     /// Poisson ratio of the bending energy (the paper's 0).
     pub nu_b: f64,
+    /// Finest mesh spacing at the vertices, units of h (docs/model.md §3; default 0.4). Left out
+    /// of the JSON at its default, so configurations (and study case hashes) made before it
+    /// existed read and hash as before.
+    #[serde(default = "default_vertex_floor", skip_serializing_if = "is_default_vertex_floor")]
+    pub vertex_floor: f64,
+}
+
+fn default_vertex_floor() -> f64 {
+    crate::mesh::DEFAULT_VERTEX_FLOOR
+}
+
+fn is_default_vertex_floor(f: &f64) -> bool {
+    *f == crate::mesh::DEFAULT_VERTEX_FLOOR
 }
 
 impl Default for RidgeConfig {
@@ -33,6 +46,7 @@ impl Default for RidgeConfig {
             resolution: crate::DEFAULT_RESOLUTION,
             nu: 1.0 / 3.0,
             nu_b: 0.0,
+            vertex_floor: crate::mesh::DEFAULT_VERTEX_FLOOR,
         }
     }
 }
@@ -52,7 +66,7 @@ pub struct Ridge {
 impl RidgeConfig {
     /// The mesh part of the configuration.
     pub fn mesh_spec(&self) -> MeshSpec {
-        MeshSpec { lambda: self.lambda, nu: self.nu, flanks: self.flanks, resolution: self.resolution }
+        MeshSpec { lambda: self.lambda, nu: self.nu, flanks: self.flanks, resolution: self.resolution, vertex_floor: self.vertex_floor }
     }
 
     /// Check every field against its allowed range; the error names the field.

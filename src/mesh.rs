@@ -43,12 +43,14 @@ pub fn thickness(lambda: f64, nu: f64) -> f64 {
 
 impl Grading {
     /// docs/model.md §3: the vertex floor ≈ 0.4 h (never below 0.3 h); finer only where the ridge
-    /// width λ^{1/3}/20 asks for it and the floor allows.
-    pub fn new(lambda: f64, nu: f64, resolution: u32) -> Grading {
+    /// width λ^{1/3}/20 asks for it and the floor allows. `vertex_floor` is that floor in units of
+    /// h ([`DEFAULT_VERTEX_FLOOR`] = 0.4).
+    pub fn new(lambda: f64, nu: f64, resolution: u32, vertex_floor: f64) -> Grading {
         let h = thickness(lambda, nu);
         let across_ridge = lambda.cbrt() / 20.0;
-        // Target for the first cell; 0.32 h leaves room for the rescaling in `points`.
-        let first_cell = (0.4 * h).min(across_ridge).max(0.32 * h);
+        // Target for the first cell; 0.8 of the floor (0.32 h by default) leaves room for the
+        // rescaling in `points`.
+        let first_cell = (vertex_floor * h).min(across_ridge).max(0.8 * vertex_floor * h);
         let n = resolution as f64;
         let beta = 0.45 / n;
         // Within the first cell the spacing grows by e^β; start lower so the cell is on target.
@@ -96,7 +98,18 @@ pub struct MeshSpec {
     pub flanks: Flanks,
     /// The resolution knob N ≥ 1: spacing ∝ 1/N away from the vertex floor.
     pub resolution: u32,
+    /// The finest spacing at the vertices in units of h (docs/model.md §3; default
+    /// [`DEFAULT_VERTEX_FLOOR`]), for refinement studies of the vertex cores.
+    pub vertex_floor: f64,
 }
+
+/// The vertex floor of docs/model.md §3: finest spacing 0.4 h.
+pub const DEFAULT_VERTEX_FLOOR: f64 = 0.4;
+
+/// The allowed vertex floors, in units of h: below ~0.3 h the Green-strain energy lets corner
+/// triangles collapse (docs/model.md §3; the certificate and the vertex insets show it), so 0.2 h
+/// is the lowest offered.
+pub const VERTEX_FLOOR_RANGE: (f64, f64) = (0.2, 2.0);
 
 /// Which sheet edges a node of the ridge mesh lies on (none, one, or two at a corner).
 pub type NodeEdges = Vec<SheetEdge>;
@@ -119,7 +132,8 @@ pub struct RidgeMesh {
 }
 
 impl MeshSpec {
-    /// Check the ranges: 1e-8 ≤ λ ≤ 0.1, −0.99 ≤ ν ≤ 0.499, 1 ≤ resolution ≤ 128 (about 2.3 million nodes).
+    /// Check the ranges: 1e-8 ≤ λ ≤ 0.1, −0.99 ≤ ν ≤ 0.499, 1 ≤ resolution ≤ 128 (about 2.3 million
+    /// nodes), 0.2 ≤ vertex floor ≤ 2 (units of h).
     pub fn validate(&self) -> Result<(), InputError> {
         crate::error::positive("lambda", self.lambda)?;
         if self.lambda > 0.1 {
@@ -132,13 +146,14 @@ impl MeshSpec {
         if self.resolution < 1 || self.resolution > 128 {
             return Err(InputError::new("resolution", format!("got {}, allowed 1 ≤ resolution ≤ 128", self.resolution)));
         }
+        crate::error::in_range("vertex-floor", self.vertex_floor, VERTEX_FLOOR_RANGE.0, VERTEX_FLOOR_RANGE.1)?;
         Ok(())
     }
 
     /// Build the graded ridge mesh.
     pub fn build(&self) -> Result<RidgeMesh, InputError> {
         self.validate()?;
-        let grading = Grading::new(self.lambda, self.nu, self.resolution);
+        let grading = Grading::new(self.lambda, self.nu, self.resolution, self.vertex_floor);
         let w = grading.points();
         // Off the vertices the spacing across the ridge-line grows like the distance from the
         // vertex (the cone's own scale) up to the ridge-width resolution λ^{1/3}/20.
@@ -405,7 +420,7 @@ mod tests {
     use super::*;
 
     fn spec(lambda: f64, resolution: u32, flanks: Flanks) -> MeshSpec {
-        MeshSpec { lambda, nu: 1.0 / 3.0, flanks, resolution }
+        MeshSpec { lambda, nu: 1.0 / 3.0, flanks, resolution, vertex_floor: DEFAULT_VERTEX_FLOOR }
     }
 
     #[test]
@@ -438,6 +453,29 @@ mod tests {
             // Total area is that of the square |u| + |v| ≤ ½.
             let area: f64 = m.lumped_areas().iter().sum();
             assert!((area - 0.5).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn the_vertex_floor_sets_the_finest_spacing() {
+        // λ = 1e-4: the across-ridge requirement (λ^{1/3}/20 = 2.3e-3) is coarser than every
+        // floor below, so the floor alone sets the finest spacing.
+        let lambda = 1e-4;
+        let h = thickness(lambda, 1.0 / 3.0);
+        let mut nodes = 0;
+        for floor in [2.0, 0.8, DEFAULT_VERTEX_FLOOR, 0.3, 0.2] {
+            let rm = MeshSpec { vertex_floor: floor, ..spec(lambda, 2, Flanks::Short) }.build().unwrap();
+            rm.mesh.check().unwrap();
+            let q = rm.mesh.quality();
+            assert!(q.worst_neighbour_ratio <= 1.5, "floor {floor}: ratio {}", q.worst_neighbour_ratio);
+            let s = q.min_spacing / h;
+            assert!(s >= 0.72 * floor && s <= 1.03 * floor, "floor {floor} h: finest spacing {s} h");
+            assert!(q.nodes > nodes, "a finer floor adds nodes ({} after {nodes})", q.nodes);
+            nodes = q.nodes;
+        }
+        for bad in [0.19, 2.01, f64::NAN] {
+            let e = MeshSpec { vertex_floor: bad, ..spec(lambda, 2, Flanks::Short) }.validate().unwrap_err();
+            assert_eq!(e.field, "vertex-floor");
         }
     }
 

@@ -113,6 +113,8 @@ fn every_bad_input_exits_2_with_one_line_and_writes_nothing() {
         add(&[cmd, "--nu-b", "inf"], "nu-b");
         add(&[cmd, "--resolution", "-1"], "resolution");
         add(&[cmd, "--flanks", "medium"], "flanks");
+        add(&[cmd, "--vertex-floor", "0.1"], "vertex-floor");
+        add(&[cmd, "--vertex-floor", "nan"], "vertex-floor");
     }
     for cmd in ["mesh", "relax", "buckle", "modes"] {
         add(&[cmd, "--vtu", "xml"], "vtu");

@@ -10,7 +10,15 @@ use ridgesim::vec3::Vec3;
 
 /// A free (unmirrored) patch: the ridge mesh's material domain, positions from `embed`.
 fn free_patch(embed: &dyn Fn([f64; 2]) -> Vec3) -> Sheet {
-    let rm = ridgesim::mesh::MeshSpec { lambda: 1e-2, nu: 1.0 / 3.0, flanks: Flanks::Short, resolution: 2 }.build().unwrap();
+    let rm = ridgesim::mesh::MeshSpec {
+        lambda: 1e-2,
+        nu: 1.0 / 3.0,
+        flanks: Flanks::Short,
+        resolution: 2,
+        vertex_floor: ridgesim::mesh::DEFAULT_VERTEX_FLOOR,
+    }
+    .build()
+    .unwrap();
     let start = rm.mesh.material.iter().map(|&p| embed(p)).collect();
     Sheet::new(rm.mesh.clone(), start, vec![], &|_, _| None).unwrap()
 }

@@ -248,7 +248,9 @@ fn energy_within_the_vertex_cores_of_a_unit_density_is_the_area_of_the_cores() {
     // two quarter discs, πr²/2 in all. Long flanks (corner at v = ±1): each vertex's wedge has
     // half-angle atan(2), so the cores are 2·atan(2)·r² in all.
     for (flanks, total_area, wedge) in [(Flanks::Short, 0.5, std::f64::consts::FRAC_PI_4), (Flanks::Long, 1.0, 2f64.atan())] {
-        let rm = MeshSpec { lambda: 1e-3, nu: 1.0 / 3.0, flanks, resolution: 3 }.build().unwrap();
+        let rm = MeshSpec { lambda: 1e-3, nu: 1.0 / 3.0, flanks, resolution: 3, vertex_floor: ridgesim::mesh::DEFAULT_VERTEX_FLOOR }
+            .build()
+            .unwrap();
         let density = unit_density(&rm.mesh);
         let centres = rm.vertex_nodes.map(|i| rm.mesh.material[i]);
         assert_eq!(centres, [[-0.5, 0.0], [0.5, 0.0]]);

@@ -172,6 +172,10 @@ pub struct RidgeArgs {
     /// Poisson ratio of the bending energy (the paper's 0).
     #[arg(long = "nu-b", default_value_t = 0.0, allow_hyphen_values = true)]
     pub nu_b: f64,
+    /// Finest mesh spacing at the vertices in units of the thickness h, 0.2 ≤ F ≤ 2 (docs/model.md
+    /// §3): a refinement study of the vertex cores. Below ~0.3 corner triangles may collapse.
+    #[arg(long = "vertex-floor", default_value_t = crate::mesh::DEFAULT_VERTEX_FLOOR, allow_hyphen_values = true)]
+    pub vertex_floor: f64,
 }
 
 impl RidgeArgs {
@@ -189,6 +193,7 @@ impl RidgeArgs {
             resolution: self.resolution_for(self.lambda),
             nu: self.nu,
             nu_b: self.nu_b,
+            vertex_floor: self.vertex_floor,
         };
         c.validate()?;
         Ok(c)

@@ -559,8 +559,15 @@ impl Plan {
                 for (ifl, &fl) in flanks.iter().enumerate() {
                     for ir in 0..n_res {
                         let resolution = resolutions.as_ref().map_or_else(|| crate::default_resolution(lambda), |r| r[ir]);
-                        let ridge =
-                            RidgeConfig { lambda, dihedral_deg, flanks: fl, resolution, nu: self.material.nu, nu_b: self.material.nu_b };
+                        let ridge = RidgeConfig {
+                            lambda,
+                            dihedral_deg,
+                            flanks: fl,
+                            resolution,
+                            nu: self.material.nu,
+                            nu_b: self.material.nu_b,
+                            ..Default::default()
+                        };
                         ridge.validate().map_err(|e| {
                             let field = match e.field.as_str() {
                                 "lambda" => at("axes.lambda", il),
