@@ -510,43 +510,57 @@ pub fn claims(data: &Data) -> Vec<Claim> {
     let gl: Vec<(f64, f64)> = outward.iter().map(|c| (c.lambda(), gamma(c))).collect();
     out.push(Claim::new("gamma_exponent", "Γ ∝ λ^b", "b = −1.65", "±0.10", "thickness").exponent(fit(&gl), -1.65, 0.10));
     let groups = by_lambda(&all_angles);
-    let ga: Vec<(f64, Vec<f64>)> = groups.iter().map(|(l, g)| (*l, g.iter().map(|c| gamma(c)).collect())).collect();
+    // Issue 12 states the λ ranges of these two claims (Γ over 1.25e-3 … 1.25e-4, the λ^{1/3}
+    // collapse over 1.25e-3 … 2.5e-4, the paper's figure): they are graded there, and the
+    // study's other λ are reported beside the grade.
+    let within_lambdas = |l: f64, thinnest: f64| l >= thinnest * (1.0 - 1e-9) && l <= 1.25e-3 * (1.0 + 1e-9);
+    let ga_all: Vec<(f64, Vec<f64>)> = groups.iter().map(|(l, g)| (*l, g.iter().map(|c| gamma(c)).collect())).collect();
+    let (ga, ga_other): (Vec<(f64, Vec<f64>)>, Vec<(f64, Vec<f64>)>) = ga_all.into_iter().partition(|(l, _)| within_lambdas(*l, 1.25e-4));
     out.push(
         Claim::new(
             "gamma_angles",
-            "Γ against the angle: (max − min)/mean over 90°…126°, worst λ",
+            "Γ against the angle: (max − min)/mean over 90°…126°, worst λ of 1.25e-3 … 1.25e-4",
             "nearly angle independent",
             "≤ 0.20",
             "angles",
         )
         .within(worst_spread(&ga).map(|w| w.1), None, 0.0, 0.20, |v| {
             let l = worst_spread(&ga).map_or(f64::NAN, |w| w.0);
-            format!("{:.1}% (at λ = {l:.2e}; {} λ)", 100.0 * v, ga.len())
+            let other =
+                worst_spread(&ga_other).map_or(String::new(), |(l, w)| format!("; other λ: up to {:.1}% at λ = {l:.2e}", 100.0 * w));
+            format!("{:.1}% (at λ = {l:.2e}; {} λ){other}", 100.0 * v, ga.len())
         }),
     );
     // Energies rescaled by λ^{1/3} fall on one curve of α per state (issue 12): the spread
     // over λ of Eλ^{1/3} at each angle, the worst angle.
     for (id, name, energy) in [("alpha_rescaled_rest", "E₀", 0usize), ("alpha_rescaled_threshold", "E_c", 1)] {
-        let mut per_angle: Vec<(f64, Vec<f64>)> = Vec::new();
-        for c in &all_angles {
-            let e = if energy == 0 { c.summary.rest.energy } else { e_c(c) } * c.lambda().powf(1.0 / 3.0);
-            let d = c.config.ridge.dihedral_deg;
-            match per_angle.iter_mut().find(|g| g.0 == d) {
-                Some(g) => g.1.push(e),
-                None => per_angle.push((d, vec![e])),
+        let per_angle = |cases: &mut dyn Iterator<Item = &&BuckleCase>| -> Vec<(f64, Vec<f64>)> {
+            let mut per_angle: Vec<(f64, Vec<f64>)> = Vec::new();
+            for c in cases {
+                let e = if energy == 0 { c.summary.rest.energy } else { e_c(c) } * c.lambda().powf(1.0 / 3.0);
+                let d = c.config.ridge.dihedral_deg;
+                match per_angle.iter_mut().find(|g| g.0 == d) {
+                    Some(g) => g.1.push(e),
+                    None => per_angle.push((d, vec![e])),
+                }
             }
-        }
-        let worst = worst_spread(&per_angle);
+            per_angle
+        };
+        let graded = per_angle(&mut all_angles.iter().filter(|c| within_lambdas(c.lambda(), 2.5e-4)));
+        let worst = worst_spread(&graded);
+        let n_graded = groups.iter().filter(|(l, _)| within_lambdas(*l, 2.5e-4)).count();
+        let all = (n_graded < groups.len()).then(|| worst_spread(&per_angle(&mut all_angles.iter()))).flatten();
         out.push(
             Claim::new(
                 id,
-                &format!("{name}λ^(1/3) against α: one curve for all λ (spread over λ, worst angle)"),
+                &format!("{name}λ^(1/3) against α: one curve for λ = 1.25e-3 … 2.5e-4 (spread over λ, worst angle)"),
                 "one line per state",
                 "≤ 0.05",
                 "angles",
             )
             .within(worst.map(|w| w.1), None, 0.0, 0.05, |v| {
-                format!("{:.1}% (at {:.0}°; {} λ)", 100.0 * v, worst.map_or(f64::NAN, |w| w.0), groups.len())
+                let all = all.map_or(String::new(), |(d, w)| format!("; all {} λ: {:.1}% at {d:.0}°", groups.len(), 100.0 * w));
+                format!("{:.1}% (at {:.0}°; {n_graded} λ){all}", 100.0 * v, worst.map_or(f64::NAN, |w| w.0))
             }),
         );
     }
