@@ -179,6 +179,13 @@ impl RidgeProfile {
         self.observed_ratio().into_iter().map(|(_, r)| r).fold(0.0, f64::max)
     }
 
+    /// Where [`RidgeProfile::max_ratio`] peaks, as a fraction of the ridge length from the nearer
+    /// vertex (min(s, 1 − s) of the peak segment; the paper's long flanks move it towards the
+    /// vertices, §4.4.2). NaN if no segment qualifies.
+    pub fn max_ratio_position(&self) -> f64 {
+        self.observed_ratio().into_iter().max_by(|a, b| a.1.total_cmp(&b.1)).map_or(f64::NAN, |(s, _)| s.min(1.0 - s))
+    }
+
     /// The (s, |ε_ss|/(h C_⊥)) pairs [`RidgeProfile::max_ratio`] is taken over.
     pub fn observed_ratio(&self) -> Vec<(f64, f64)> {
         (0..self.s.len()).filter(|&i| (self.s[i] - 0.5).abs() <= 0.4 && !self.at_midpoint(i)).map(|i| (self.s[i], self.ratio[i])).collect()

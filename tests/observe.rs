@@ -310,3 +310,24 @@ fn the_vertex_core_split_of_a_relaxed_ridge_adds_up_to_its_energy() {
     let s = ridgesim::experiment::relax::RelaxSummary::new(&ridge, &m, &Default::default());
     assert_eq!(s.vertex_core, Some(split));
 }
+
+#[test]
+fn the_ratio_peak_position_is_measured_from_the_nearer_vertex() {
+    // |ε|/(hC) = strain/curvature with h = 1: a bump at s = 0.7425 (a sample point), a bigger
+    // one in the vertex core (s < 0.1, ignored) and one on the midpoint segments (ignored).
+    let s = midpoints(0.0, 1.0, 200);
+    let strain: Vec<f64> = s
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            let bump = 0.8 * (-(x - 0.7425f64).powi(2) / (2.0 * 0.02f64.powi(2))).exp();
+            let core = if x < 0.05 { 5.0 } else { 0.0 };
+            let mid = if i == 99 || i == 100 { 3.0 } else { 0.0 };
+            -(0.1 + bump + core + mid)
+        })
+        .collect();
+    let p = ridge_line(s.clone(), strain, vec![-1.0; 200], vec![0.0; 200]);
+    assert!((p.max_ratio() - 0.9).abs() < 1e-12, "{}", p.max_ratio());
+    assert!((p.max_ratio_position() - (1.0 - 0.7425)).abs() < 1e-12, "{}", p.max_ratio_position());
+    assert!(ridge_line(vec![], vec![], vec![], vec![]).max_ratio_position().is_nan());
+}

@@ -676,6 +676,34 @@ pub fn claims(data: &Data) -> Vec<Claim> {
     } else {
         out.push(Claim::new("long_flank_position", "long flanks: new ridge closer to the vertices", "closer", "at every λ", "long_flanks"));
     }
+    // Paper §4.4.2: the ε/(hC) peaks at threshold sit closer to the vertices with long flanks.
+    let peak_at = |c: &BuckleCase| c.profile("threshold").ok().map(|p| p.max_ratio_position()).filter(|x| x.is_finite());
+    let peaks: Vec<(f64, f64, f64)> = long
+        .iter()
+        .filter_map(|l| {
+            let s = short.iter().find(|s| s.lambda() == l.lambda())?;
+            Some((l.lambda(), peak_at(l)?, peak_at(s)?))
+        })
+        .collect();
+    let claim = Claim::new(
+        "long_flank_ratio_peak",
+        "long flanks: peak ridge-line |ε|/(hC) at threshold closer to the vertices than with short flanks (fraction of the length)",
+        "closer",
+        "at every λ",
+        "long_flanks",
+    );
+    out.push(if peaks.is_empty() {
+        claim
+    } else {
+        let closer = peaks.iter().filter(|(_, l, s)| *l < *s - 1e-6).count();
+        let text = peaks.iter().map(|(lam, l, s)| format!("λ = {lam:.2e}: {l:.3} vs {s:.3}")).collect::<Vec<_>>().join("; ");
+        claim.measured(
+            closer as f64 / peaks.len() as f64,
+            None,
+            format!("closer at {closer}/{} λ ({text})", peaks.len()),
+            Some(closer == peaks.len()),
+        )
+    });
 
     // Shells.
     let shell_pairs: Vec<(&BuckleCase, &BuckleCase)> =
