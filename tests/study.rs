@@ -72,6 +72,7 @@ fn validation_names_the_toml_path() {
     assert_eq!(bad(&format!("[axes]\nlambda = [1e-2, 1e-2]\n{RELAX}")).field, "axes.lambda[1]");
     assert_eq!(bad(&format!("[axes]\nlambda = 1e-2\ndihedral_deg = [90, 200]\n{RELAX}")).field, "axes.dihedral_deg[1]");
     assert_eq!(bad(&format!("[axes]\nlambda = 1e-2\nresolution = [1, 0]\n{RELAX}")).field, "axes.resolution[1]");
+    assert_eq!(bad(&format!("[axes]\nlambda = 1e-2\nvertex_floor = [0.4, 0.1]\n{RELAX}")).field, "axes.vertex_floor[1]");
     assert_eq!(bad(&format!("[axes]\nlambda = {{ from = 1e-2, to = 1e-3, count = 0 }}\n{RELAX}")).field, "axes.lambda.count");
     let e = bad(&format!("[axes]\nlambda = 1e-2\nshell = [false, true]\n{RELAX}"));
     assert_eq!(e.field, "axes.shell[1]");
@@ -108,6 +109,18 @@ fn the_hash_is_a_stable_digest_of_the_configuration() {
     let mut other = cases[0].config.clone();
     other.protocol = Protocol::Buckle(Default::default());
     assert_ne!(case_hash(&other), hashes[0]);
+    // The vertex floor is part of the configuration, but only where it is not the default (so
+    // the pinned hash above did not move when the knob came, in 0.3.1).
+    let mut other = cases[0].config.clone();
+    other.ridge.vertex_floor = 0.3;
+    assert_ne!(case_hash(&other), hashes[0]);
+    let floors = Plan::from_toml(&format!("[axes]\nlambda = [1e-2, 5e-3]\nvertex_floor = [0.4, 0.3]\nresolution = 1\n{RELAX}"))
+        .unwrap()
+        .cases()
+        .unwrap();
+    let f: Vec<(f64, f64)> = floors.iter().map(|c| (c.config.ridge.lambda, c.config.ridge.vertex_floor)).collect();
+    assert_eq!(f, [(1e-2, 0.4), (1e-2, 0.3), (5e-3, 0.4), (5e-3, 0.3)], "the floor varies inside λ");
+    assert_eq!(case_hash(&floors[0].config), hashes[0], "the default floor, explicit, hashes as before");
 }
 
 #[test]

@@ -131,6 +131,10 @@ pub struct Axes {
     /// Mesh resolution knob (default: [`crate::default_resolution`] of each λ).
     #[serde(default)]
     pub resolution: Option<OneOrMany<u32>>,
+    /// Finest spacing at the vertices in units of h (default 0.4, docs/model.md §3; allowed
+    /// 0.2 … 2): a value, a list or a linear range, for refinement studies of the vertex cores.
+    #[serde(default = "default_vertex_floor")]
+    pub vertex_floor: NumberAxis,
     /// Resting branch the case starts from, `outward` or `sharp` (default outward; `both` for
     /// the relax protocol only).
     #[serde(default = "default_start")]
@@ -143,6 +147,9 @@ pub struct Axes {
 
 fn default_dihedral() -> NumberAxis {
     NumberAxis::One(90.0)
+}
+fn default_vertex_floor() -> NumberAxis {
+    NumberAxis::One(crate::mesh::DEFAULT_VERTEX_FLOOR)
 }
 fn default_flanks() -> OneOrMany<Flanks> {
     OneOrMany::One(Flanks::Short)
@@ -509,7 +516,7 @@ impl Plan {
     }
 
     /// The cases: the Cartesian product of the axes in the order λ, dihedral, flanks,
-    /// resolution, start, shell (the last varying fastest), each validated.
+    /// resolution, vertex floor, start, shell (the last varying fastest), each validated.
     pub fn cases(&self) -> Result<Vec<Case>, InputError> {
         self.validate_settings()?;
         let a = &self.axes;
@@ -517,6 +524,7 @@ impl Plan {
         let dihedrals = a.dihedral_deg.values("axes.dihedral_deg", false)?;
         let flanks = a.flanks.values();
         let resolutions = a.resolution.as_ref().map(OneOrMany::values);
+        let floors = a.vertex_floor.values("axes.vertex_floor", false)?;
         let starts = a.start.values();
         let shells = a.shell.values();
         distinct("axes.lambda", &lambdas)?;
@@ -525,6 +533,7 @@ impl Plan {
         if let Some(r) = &resolutions {
             distinct("axes.resolution", r)?;
         }
+        distinct("axes.vertex_floor", &floors)?;
         distinct("axes.start", &starts)?;
         distinct("axes.shell", &shells)?;
         for (i, s) in starts.iter().enumerate() {
@@ -557,7 +566,7 @@ impl Plan {
         for (il, &lambda) in lambdas.iter().enumerate() {
             for (id, &dihedral_deg) in dihedrals.iter().enumerate() {
                 for (ifl, &fl) in flanks.iter().enumerate() {
-                    for ir in 0..n_res {
+                    for (ir, (iv, &vertex_floor)) in (0..n_res).flat_map(|ir| floors.iter().enumerate().map(move |f| (ir, f))) {
                         let resolution = resolutions.as_ref().map_or_else(|| crate::default_resolution(lambda), |r| r[ir]);
                         let ridge = RidgeConfig {
                             lambda,
@@ -566,7 +575,7 @@ impl Plan {
                             resolution,
                             nu: self.material.nu,
                             nu_b: self.material.nu_b,
-                            ..Default::default()
+                            vertex_floor,
                         };
                         ridge.validate().map_err(|e| {
                             let field = match e.field.as_str() {
@@ -577,6 +586,7 @@ impl Plan {
                                 "resolution" => format!("{} (its default resolution {resolution})", at("axes.lambda", il)),
                                 "nu" => "material.nu".into(),
                                 "nu-b" => "material.nu_b".into(),
+                                "vertex-floor" => at("axes.vertex_floor", iv),
                                 other => other.to_string(),
                             };
                             InputError::new(field, e.message)

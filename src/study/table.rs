@@ -147,6 +147,9 @@ pub struct Row {
     pub flanks: Flanks,
     /// Resolution.
     pub resolution: u32,
+    /// Finest vertex spacing, units of h (docs/model.md §3).
+    #[serde(default = "default_vertex_floor")]
+    pub vertex_floor: f64,
     /// Starting branch.
     pub start: Start,
     /// ok, not_result, failed or missing.
@@ -242,6 +245,10 @@ impl Headline {
     }
 }
 
+fn default_vertex_floor() -> f64 {
+    crate::mesh::DEFAULT_VERTEX_FLOOR
+}
+
 /// Read the row of one case from the store.
 pub fn row(store: &Store, index: usize, hash: &str, config: &CaseConfig) -> Result<Row, crate::Error> {
     let r = &config.ridge;
@@ -252,6 +259,7 @@ pub fn row(store: &Store, index: usize, hash: &str, config: &CaseConfig) -> Resu
         dihedral_deg: r.dihedral_deg,
         flanks: r.flanks,
         resolution: r.resolution,
+        vertex_floor: r.vertex_floor,
         start: config.start,
         status: Status::Missing,
         headline: None,
@@ -358,7 +366,7 @@ impl Table {
                 ["load", "delta", "stable", "converged"].map(String::from).into_iter().chain((1..=k).map(|j| format!("eig_{j}"))).collect()
             }
         };
-        let mut out = format!("index,hash,lambda,dihedral_deg,flanks,resolution,start,status,{},seconds\n", cols.join(","));
+        let mut out = format!("index,hash,lambda,dihedral_deg,flanks,resolution,vertex_floor,start,status,{},seconds\n", cols.join(","));
         for r in &self.rows {
             let values: Vec<String> = match &r.headline {
                 None => vec![String::new(); cols.len()],
@@ -398,13 +406,14 @@ impl Table {
                     .collect(),
             };
             out += &format!(
-                "{},{},{},{},{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{},{},{},{}\n",
                 r.index,
                 r.hash,
                 r.lambda,
                 r.dihedral_deg,
                 r.flanks.name(),
                 r.resolution,
+                r.vertex_floor,
                 start_name(r.start),
                 r.status.name(),
                 values.join(","),
