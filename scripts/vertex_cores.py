@@ -5,10 +5,11 @@ Usage: python3 scripts/vertex_cores.py STORE [--csv FILE]   (standard library on
 
 STORE is a `ridgesim sweep` store of the buckle (or relax) protocol made by ridgesim ≥ 0.3.1,
 whose summaries carry `vertex_core` (the elastic energy within r = 0.02, 0.05, 0.1, 0.2 X of the
-vertices). For each λ with three or more angles it prints the exponent b of E ∝ α^b, α =
+vertices). For each λ (and flanks, resolution, vertex floor) with three or more angles it prints the exponent b of E ∝ α^b, α =
 (180° − dihedral)/2, for the whole sheet, for the energy beyond each r and for the energy within
 it, at rest and at threshold, and the mean share of the cores. `--csv` writes every case's split
-(lambda, dihedral_deg, state, radius, bending, stretching, energy, fraction).
+(lambda, flanks, resolution, vertex_floor, dihedral_deg, state, radius, bending, stretching,
+energy, fraction).
 """
 import glob
 import json
@@ -48,22 +49,24 @@ def main(argv):
         for state, energy, split in states(s):
             if split is None:
                 sys.exit(f"{path}: no vertex_core (made before ridgesim 0.3.1)")
-            rows.append((c["lambda"], c["dihedral_deg"], state, energy, split))
+            group = (c["lambda"], c["flanks"], c["resolution"], c.get("vertex_floor", 0.4))
+            rows.append((group, c["dihedral_deg"], state, energy, split))
     if csv_path:
         with open(csv_path + ".tmp", "w") as f:
-            f.write("lambda,dihedral_deg,state,radius,bending,stretching,energy,fraction\n")
-            for lam, d, state, _, split in sorted(rows):
+            f.write("lambda,flanks,resolution,vertex_floor,dihedral_deg,state,radius,bending,stretching,energy,fraction\n")
+            for (lam, flanks, res, floor), d, state, _, split in sorted(rows, key=lambda r: (r[0], r[1], r[2])):
                 for k in split:
-                    f.write(f"{lam},{d},{state},{k['radius']},{k['bending']},{k['stretching']},{k['energy']},{k['fraction']}\n")
+                    f.write(f"{lam},{flanks},{res},{floor},{d},{state},{k['radius']},{k['bending']},{k['stretching']},{k['energy']},{k['fraction']}\n")
         os.replace(csv_path + ".tmp", csv_path)
-    for lam in sorted({r[0] for r in rows}, reverse=True):
+    for key in sorted({r[0] for r in rows}, key=lambda k: (-k[0], k[1], k[2], -k[3])):
+        lam, flanks, res, floor = key
         for state in ("rest", "threshold"):
-            group = sorted((r for r in rows if r[0] == lam and r[2] == state), key=lambda r: r[1])
+            group = sorted((r for r in rows if r[0] == key and r[2] == state), key=lambda r: r[1])
             if len(group) < 3:
                 continue
             alpha = [math.radians((180.0 - r[1]) / 2.0) for r in group]
             energy = [r[3] for r in group]
-            parts = [f"λ = {lam:.3g} {state:9s} whole {slope(alpha, energy):.3f}"]
+            parts = [f"λ = {lam:.3g} {flanks} resolution {res} floor {floor}h {state:9s} whole {slope(alpha, energy):.3f}"]
             for i, radius in enumerate(k["radius"] for k in group[0][4]):
                 core = [r[4][i]["energy"] for r in group]
                 out = [e - c for e, c in zip(energy, core)]
