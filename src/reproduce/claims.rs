@@ -597,6 +597,24 @@ pub fn claims(data: &Data) -> Vec<Claim> {
         }),
     );
 
+    // Paper §4.4.1: across angles the strain at buckling varies (by about 2×) while ε/(hC) does
+    // not: max/min over the angles of |mean ridge-line strain over the middle half| at threshold.
+    let strains: Vec<f64> = angles.iter().filter_map(|c| Some(c.summary.threshold.as_ref()?.ridge_strain_mid.abs())).collect();
+    let strain_range = min_max(&strains).filter(|_| strains.len() >= 3).map(|(lo, hi)| hi / lo);
+    out.push(
+        Claim::new(
+            "buckling_strain_angles",
+            &format!("ridge-line strain at threshold across 90°…126°{}: max/min of |ε_ss| (middle half)", at(&angles)),
+            "varies by 2×",
+            "[1.5, 2.5]",
+            "angles",
+        )
+        .within(strain_range, Some(2.0), 1.5, 2.5, |v| {
+            let (lo, hi) = min_max(&strains).unwrap_or((f64::NAN, f64::NAN));
+            format!("{v:.2} (|ε_ss| = {lo:.3e} … {hi:.3e})")
+        }),
+    );
+
     // Where it buckles.
     let pos: Vec<f64> = outward.iter().filter_map(|c| c.summary.buckle_position).collect();
     out.push(
