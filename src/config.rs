@@ -28,7 +28,7 @@ pub struct RidgeConfig {
     pub vertex_floor: f64,
 }
 
-fn default_vertex_floor() -> f64 {
+pub(crate) fn default_vertex_floor() -> f64 {
     crate::mesh::DEFAULT_VERTEX_FLOOR
 }
 

@@ -311,6 +311,12 @@ pub struct VertexCoreEnergy {
     pub fraction: Option<f64>,
 }
 
+/// The energy within [`VERTEX_CORE_RADIUS`] of the vertices from a split of
+/// [`vertex_core_energies`]: the radius the study tables and the report use.
+pub fn core_radius_energy(split: &[VertexCoreEnergy]) -> Option<f64> {
+    split.iter().find(|c| c.radius == VERTEX_CORE_RADIUS).map(|c| c.energy)
+}
+
 /// Sum of the per-triangle energies `element_energies` ([bending, stretching]) over the triangles of
 /// `mesh` whose material centroid lies closer than `radius` to one of `centres`.
 pub fn energy_within(mesh: &crate::mesh::Mesh, element_energies: &[[f64; 2]], centres: &[[f64; 2]], radius: f64) -> [f64; 2] {

@@ -275,7 +275,7 @@ fn worst_spread(groups: &[(f64, Vec<f64>)]) -> Option<(f64, f64)> {
 /// The part of `energy` beyond `observe::VERTEX_CORE_RADIUS` of the vertices, from a summary's
 /// split (None for a summary without one, made before 0.3.1).
 fn outside_vertex_cores(energy: f64, split: Option<&[crate::observe::VertexCoreEnergy; 4]>) -> Option<f64> {
-    split?.iter().find(|c| c.radius == crate::observe::VERTEX_CORE_RADIUS).map(|c| energy - c.energy)
+    Some(energy - crate::observe::core_radius_energy(split?)?)
 }
 
 /// Every claim the studies measure, in the order of docs/model.md §9.
@@ -417,14 +417,15 @@ pub fn claims(data: &Data) -> Vec<Claim> {
     );
     // The split of docs/fidelity.md row 5: the energy away from the vertex cores is the ridge's
     // (theory α^{7/3}); the cores scale more slowly. Only summaries made since 0.3.1 carry it.
-    let outside = outside_vertex_cores;
-    let o_rest: Option<Vec<(f64, f64)>> =
-        angles.iter().map(|c| Some((alpha(c), outside(c.summary.rest.energy, c.summary.rest.vertex_core.as_ref())?))).collect();
+    let o_rest: Option<Vec<(f64, f64)>> = angles
+        .iter()
+        .map(|c| Some((alpha(c), outside_vertex_cores(c.summary.rest.energy, c.summary.rest.vertex_core.as_ref())?)))
+        .collect();
     let o_th: Option<Vec<(f64, f64)>> = angles
         .iter()
         .map(|c| {
             let t = c.summary.threshold.as_ref()?;
-            Some((alpha(c), outside(t.energy, t.vertex_core.as_ref())?))
+            Some((alpha(c), outside_vertex_cores(t.energy, t.vertex_core.as_ref())?))
         })
         .collect();
     out.push(

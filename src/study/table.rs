@@ -148,7 +148,7 @@ pub struct Row {
     /// Resolution.
     pub resolution: u32,
     /// Finest vertex spacing, units of h (docs/model.md §3).
-    #[serde(default = "default_vertex_floor")]
+    #[serde(default = "crate::config::default_vertex_floor")]
     pub vertex_floor: f64,
     /// Starting branch.
     pub start: Start,
@@ -169,7 +169,7 @@ fn parse<T: for<'de> Deserialize<'de>>(hash: &str, v: serde_json::Value) -> Resu
 
 /// The energy within `observe::VERTEX_CORE_RADIUS` of the vertices, from a summary's split.
 fn core_energy(split: Option<&[crate::observe::VertexCoreEnergy; 4]>) -> Option<f64> {
-    split?.iter().find(|c| c.radius == crate::observe::VERTEX_CORE_RADIUS).map(|c| c.energy)
+    crate::observe::core_radius_energy(split?)
 }
 
 /// The headline numbers, status and wall time of a finished case from its summary.
@@ -243,10 +243,6 @@ impl Headline {
             Headline::Modes(h) => format!("K₁ = {}", h.eigenvalues.first().map_or("—".into(), |k| format!("{k:.6e}"))),
         }
     }
-}
-
-fn default_vertex_floor() -> f64 {
-    crate::mesh::DEFAULT_VERTEX_FLOOR
 }
 
 /// Read the row of one case from the store.
