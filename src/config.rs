@@ -26,6 +26,11 @@ pub struct RidgeConfig {
     /// existed read and hash as before.
     #[serde(default = "default_vertex_floor", skip_serializing_if = "is_default_vertex_floor")]
     pub vertex_floor: f64,
+    /// Cells per critical wavelength 2πλ^{2/3} X along the ridge: the resolved-ridge mesh
+    /// (docs/model.md §3); absent, the mesh with the fixed along-ridge spacing. Left out of the
+    /// JSON when absent, so earlier configurations read and hash as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ridge_cells: Option<u32>,
 }
 
 pub(crate) fn default_vertex_floor() -> f64 {
@@ -47,6 +52,7 @@ impl Default for RidgeConfig {
             nu: 1.0 / 3.0,
             nu_b: 0.0,
             vertex_floor: crate::mesh::DEFAULT_VERTEX_FLOOR,
+            ridge_cells: None,
         }
     }
 }
@@ -66,7 +72,14 @@ pub struct Ridge {
 impl RidgeConfig {
     /// The mesh part of the configuration.
     pub fn mesh_spec(&self) -> MeshSpec {
-        MeshSpec { lambda: self.lambda, nu: self.nu, flanks: self.flanks, resolution: self.resolution, vertex_floor: self.vertex_floor }
+        MeshSpec {
+            lambda: self.lambda,
+            nu: self.nu,
+            flanks: self.flanks,
+            resolution: self.resolution,
+            vertex_floor: self.vertex_floor,
+            ridge_cells: self.ridge_cells,
+        }
     }
 
     /// Check every field against its allowed range; the error names the field.

@@ -59,6 +59,11 @@ pub struct RidgeProfile {
     pub bisector_v: Vec<f64>,
     /// Bisector transverse curvature C_vv, one per entry of `bisector_v`.
     pub bisector_curvature: Vec<f64>,
+    /// Is the ridge midpoint a mesh node (the default mesh, where it has four triangles and a
+    /// curvature dimple)? Then the two segments that touch it are left out of the observables
+    /// that take a peak or a mean along the ridge; on the resolved-ridge mesh nothing is left out.
+    #[serde(skip)]
+    pub midpoint_node: bool,
 }
 
 /// Averages of per-triangle fields over the triangles touching both ends of each segment.
@@ -79,7 +84,28 @@ fn line_averages(ridge: &Ridge, line: &[usize], strain: &[[f64; 3]], curvature: 
     }
     line.windows(2)
         .map(|w| {
-            let tris: Vec<usize> = node_tris[w[0]].iter().copied().filter(|t| mesh.triangles[*t].contains(&w[1])).collect();
+            let mut tris: Vec<usize> = node_tris[w[0]].iter().copied().filter(|t| mesh.triangles[*t].contains(&w[1])).collect();
+            if tris.is_empty() {
+                // Two consecutive line nodes with no edge between them (the bisector across the
+                // middle cell of a ridge line without a midpoint node): the triangles at either
+                // node whose centroids lie between the two along the line.
+                let (a, b) = (mesh.material[w[0]], mesh.material[w[1]]);
+                let dir = [b[0] - a[0], b[1] - a[1]];
+                let along = |p: [f64; 2]| (p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1];
+                let span = along(b);
+                let mut near: Vec<usize> = node_tris[w[0]].iter().chain(&node_tris[w[1]]).copied().collect();
+                near.sort_unstable();
+                near.dedup();
+                tris = near
+                    .into_iter()
+                    .filter(|&t| {
+                        let c = mesh.triangles[t]
+                            .iter()
+                            .fold([0.0; 2], |c, &n| [c[0] + mesh.material[n][0] / 3.0, c[1] + mesh.material[n][1] / 3.0]);
+                        (0.0..=span).contains(&along(c))
+                    })
+                    .collect();
+            }
             let mut e = [0.0; 3];
             let mut c = [0.0; 3];
             for &t in &tris {
@@ -115,7 +141,10 @@ pub fn ridge_profile(ridge: &Ridge, q: &[f64]) -> RidgeProfile {
         bisector_v.push(0.5 * (material[bis[k]][1] + material[bis[k + 1]][1]));
         bisector_curvature.push(c[2]);
     }
-    RidgeProfile::new(s, strain, curvature, longitudinal, h, bisector_v, bisector_curvature)
+    RidgeProfile {
+        midpoint_node: ridge.mesh.has_midpoint_node(),
+        ..RidgeProfile::new(s, strain, curvature, longitudinal, h, bisector_v, bisector_curvature)
+    }
 }
 
 impl RidgeProfile {
@@ -138,7 +167,7 @@ impl RidgeProfile {
         assert!(strain.len() == s.len() && curvature.len() == s.len() && longitudinal_curvature.len() == s.len());
         assert_eq!(bisector_v.len(), bisector_curvature.len());
         let ratio = strain.iter().zip(&curvature).map(|(e, c)| e.abs() / (h * c.abs()).max(1e-300)).collect();
-        RidgeProfile { s, strain, curvature, longitudinal_curvature, ratio, bisector_v, bisector_curvature }
+        RidgeProfile { s, strain, curvature, longitudinal_curvature, ratio, bisector_v, bisector_curvature, midpoint_node: true }
     }
 
     /// Full width at half maximum of |C_⊥| on the bisector (the ridge width, docs/model.md §7):
@@ -166,11 +195,12 @@ impl RidgeProfile {
         hi - lo
     }
 
-    /// Is segment i one of the two that touch the ridge midpoint? The midpoint node has only
-    /// four triangles and shows a curvature dimple (docs/model.md §3): not an observable.
+    /// Is segment i one of the two that touch the ridge midpoint node? That node has only four
+    /// triangles and shows a curvature dimple (docs/model.md §3): not an observable. False on a
+    /// mesh without a midpoint node.
     fn at_midpoint(&self, i: usize) -> bool {
         let mid = self.s.len() / 2;
-        i + 1 == mid || i == mid
+        self.midpoint_node && (i + 1 == mid || i == mid)
     }
 
     /// Peak of |ε_ss|/(h C_⊥) over the middle of the ridge (0.1 ≤ s ≤ 0.9, away from the vertex
@@ -220,9 +250,14 @@ impl RidgeProfile {
 
     /// Longitudinal strain and |transverse curvature| near the ridge midpoint: the mean over the
     /// two segments on either side of the midpoint pair (which carry the mesh dimple), i.e.
-    /// indices len/2 − 2 and len/2 + 1. NaN for fewer than four segments.
+    /// indices len/2 − 2 and len/2 + 1 (NaN for fewer than four segments); without a midpoint
+    /// node, the middle segment, which straddles the midpoint.
     pub fn near_midpoint(&self) -> (f64, f64) {
         let mid = self.s.len() / 2;
+        if !self.midpoint_node {
+            // The middle segment straddles the midpoint and is as regular as any other.
+            return self.s.get(mid).map_or((f64::NAN, f64::NAN), |_| (self.strain[mid], self.curvature[mid].abs()));
+        }
         if mid < 2 || mid + 1 >= self.s.len() {
             return (f64::NAN, f64::NAN);
         }
@@ -279,7 +314,8 @@ pub fn sag(ridge: &Ridge, x: &[Vec3]) -> f64 {
     let dd = dot(d, d);
     let (h1, h2) = (dot(n1, c1), dot(n2, c2));
     let p = crate::vec3::scale(1.0 / dd, crate::vec3::add(crate::vec3::scale(h1, cross(n2, d)), crate::vec3::scale(h2, cross(d, n1))));
-    let m = x[ridge.mesh.ridge_line[ridge.mesh.ridge_line.len() / 2]];
+    let mid = ridge.mesh.midpoint_nodes();
+    let m = crate::vec3::scale(1.0 / mid.len() as f64, mid.iter().fold([0.0; 3], |s, &i| crate::vec3::add(s, x[i])));
     let r = sub(m, p);
     let dh = crate::vec3::scale(1.0 / dd.sqrt(), d);
     norm(sub(r, crate::vec3::scale(dot(r, dh), dh)))

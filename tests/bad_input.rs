@@ -115,6 +115,9 @@ fn every_bad_input_exits_2_with_one_line_and_writes_nothing() {
         add(&[cmd, "--flanks", "medium"], "flanks");
         add(&[cmd, "--vertex-floor", "0.1"], "vertex-floor");
         add(&[cmd, "--vertex-floor", "nan"], "vertex-floor");
+        add(&[cmd, "--ridge-cells", "1"], "ridge-cells");
+        add(&[cmd, "--ridge-cells", "65"], "ridge-cells");
+        add(&[cmd, "--ridge-cells", "-8"], "ridge-cells");
     }
     for cmd in ["mesh", "relax", "buckle", "modes"] {
         add(&[cmd, "--vtu", "xml"], "vtu");

@@ -16,6 +16,7 @@ fn free_patch(embed: &dyn Fn([f64; 2]) -> Vec3) -> Sheet {
         flanks: Flanks::Short,
         resolution: 2,
         vertex_floor: ridgesim::mesh::DEFAULT_VERTEX_FLOOR,
+        ridge_cells: None,
     }
     .build()
     .unwrap();

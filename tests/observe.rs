@@ -248,9 +248,16 @@ fn energy_within_the_vertex_cores_of_a_unit_density_is_the_area_of_the_cores() {
     // two quarter discs, πr²/2 in all. Long flanks (corner at v = ±1): each vertex's wedge has
     // half-angle atan(2), so the cores are 2·atan(2)·r² in all.
     for (flanks, total_area, wedge) in [(Flanks::Short, 0.5, std::f64::consts::FRAC_PI_4), (Flanks::Long, 1.0, 2f64.atan())] {
-        let rm = MeshSpec { lambda: 1e-3, nu: 1.0 / 3.0, flanks, resolution: 3, vertex_floor: ridgesim::mesh::DEFAULT_VERTEX_FLOOR }
-            .build()
-            .unwrap();
+        let rm = MeshSpec {
+            lambda: 1e-3,
+            nu: 1.0 / 3.0,
+            flanks,
+            resolution: 3,
+            vertex_floor: ridgesim::mesh::DEFAULT_VERTEX_FLOOR,
+            ridge_cells: None,
+        }
+        .build()
+        .unwrap();
         let density = unit_density(&rm.mesh);
         let centres = rm.vertex_nodes.map(|i| rm.mesh.material[i]);
         assert_eq!(centres, [[-0.5, 0.0], [0.5, 0.0]]);
@@ -330,4 +337,59 @@ fn the_ratio_peak_position_is_measured_from_the_nearer_vertex() {
     assert!((p.max_ratio() - 0.9).abs() < 1e-12, "{}", p.max_ratio());
     assert!((p.max_ratio_position() - (1.0 - 0.7425)).abs() < 1e-12, "{}", p.max_ratio_position());
     assert!(ridge_line(vec![], vec![], vec![], vec![]).max_ratio_position().is_nan());
+}
+
+/// The resolved-ridge mesh (no midpoint node, docs/model.md §3): the profiles of a relaxed ridge
+/// are mirror symmetric and complete (the bisector segment across the ridge line, which no edge
+/// joins, is measured), the middle segment of the ridge line is observed like any other, and the
+/// bisector's midpoint dimple is much smaller than the default mesh's. At resolution 1 the default
+/// mesh is coarse along the ridge: the resting energy on the resolved ridge is 2.5% lower.
+#[test]
+fn the_profiles_of_the_resolved_ridge_are_symmetric_and_miss_no_segment() {
+    use ridgesim::config::RidgeConfig;
+    let base = RidgeConfig { lambda: 2e-3, resolution: 1, ..Default::default() };
+    let ridge = RidgeConfig { ridge_cells: Some(4), ..base }.build().unwrap();
+    assert!(!ridge.mesh.has_midpoint_node());
+    let m = ridgesim::solve::relax::Relaxation::default().run(&ridge).unwrap();
+    let p = ridgesim::observe::ridge_profile(&ridge, &m.q);
+    assert!(!p.midpoint_node);
+    let n = p.s.len();
+    assert_eq!(n % 2, 1, "an odd number of ridge-line segments: the middle one straddles the midpoint");
+    for i in 0..n {
+        let j = n - 1 - i;
+        assert!((p.s[i] + p.s[j] - 1.0).abs() < 1e-12);
+        for (a, b) in [(p.strain[i], p.strain[j]), (p.curvature[i], p.curvature[j])] {
+            assert!(a.is_finite() && (a - b).abs() <= 1e-6 * b.abs().max(1e-3), "segment {i}: {a} vs {b}");
+        }
+    }
+    // The bisector: one value per pair of consecutive bisector nodes, the middle one at v = 0
+    // and the largest |C_⊥| (the ridge), from the triangles between the two nodes.
+    let k = p.bisector_curvature.len();
+    assert_eq!(k % 2, 1);
+    assert_eq!(p.bisector_v[k / 2], 0.0);
+    let peak = p.bisector_curvature.iter().map(|c| c.abs()).fold(0.0, f64::max);
+    // The bisector node next to the ridge line (v = λ^{1/3}/20) has five triangles (the
+    // staggered strip below it, the mirror-flipped one above): |C_⊥| dips there by about a
+    // fifth (0.79 of the peak measured), where the default mesh's four-triangle midpoint node
+    // dips to 0.43.
+    let peak = p.bisector_curvature.iter().map(|c| c.abs()).fold(0.0, f64::max);
+    let dip = p.bisector_curvature[k / 2].abs() / peak;
+    let default_ridge = base.build().unwrap();
+    let d = ridgesim::observe::ridge_profile(&default_ridge, &ridgesim::solve::relax::Relaxation::default().run(&default_ridge).unwrap().q);
+    let default_dip = d
+        .bisector_curvature
+        .iter()
+        .map(|c| c.abs())
+        .fold(f64::INFINITY, f64::min)
+        .min(d.bisector_curvature[d.bisector_curvature.len() / 2].abs())
+        / d.bisector_curvature.iter().map(|c| c.abs()).fold(0.0, f64::max);
+    assert!(dip > 0.75 && dip > default_dip + 0.2, "bisector dip {dip} (default mesh {default_dip})");
+    assert!(p.ridge_width().is_finite() && p.ridge_width() > 0.0);
+    // Nothing is left out at the midpoint: the mean near it is the middle segment's own.
+    let (e, c) = p.near_midpoint();
+    assert_eq!((e, c), (p.strain[n / 2], p.curvature[n / 2].abs()));
+    assert!(p.observed_ratio().iter().any(|&(s, _)| s == p.s[n / 2]));
+    let default = ridgesim::solve::relax::Relaxation::default().run(&base.build().unwrap()).unwrap();
+    let (e1, e0) = (m.energies.bending + m.energies.stretching, default.energies.bending + default.energies.stretching);
+    assert!(e1 < e0 && e1 / e0 > 0.96, "resting energy {e1} on the resolved ridge, {e0} on the default mesh");
 }

@@ -73,6 +73,8 @@ fn validation_names_the_toml_path() {
     assert_eq!(bad(&format!("[axes]\nlambda = 1e-2\ndihedral_deg = [90, 200]\n{RELAX}")).field, "axes.dihedral_deg[1]");
     assert_eq!(bad(&format!("[axes]\nlambda = 1e-2\nresolution = [1, 0]\n{RELAX}")).field, "axes.resolution[1]");
     assert_eq!(bad(&format!("[axes]\nlambda = 1e-2\nvertex_floor = [0.4, 0.1]\n{RELAX}")).field, "axes.vertex_floor[1]");
+    assert_eq!(bad(&format!("[axes]\nlambda = 1e-2\nridge_cells = [8, 1]\n{RELAX}")).field, "axes.ridge_cells[1]");
+    assert_eq!(bad(&format!("[axes]\nlambda = 1e-2\nridge_cells = [8, 8]\n{RELAX}")).field, "axes.ridge_cells[1]");
     assert_eq!(bad(&format!("[axes]\nlambda = {{ from = 1e-2, to = 1e-3, count = 0 }}\n{RELAX}")).field, "axes.lambda.count");
     let e = bad(&format!("[axes]\nlambda = 1e-2\nshell = [false, true]\n{RELAX}"));
     assert_eq!(e.field, "axes.shell[1]");
@@ -121,6 +123,17 @@ fn the_hash_is_a_stable_digest_of_the_configuration() {
     let f: Vec<(f64, f64)> = floors.iter().map(|c| (c.config.ridge.lambda, c.config.ridge.vertex_floor)).collect();
     assert_eq!(f, [(1e-2, 0.4), (1e-2, 0.3), (5e-3, 0.4), (5e-3, 0.3)], "the floor varies inside λ");
     assert_eq!(case_hash(&floors[0].config), hashes[0], "the default floor, explicit, hashes as before");
+    // So are the cells per critical wavelength along the ridge (the resolved ridge, issue 30):
+    // absent, the case hashes as before.
+    let mut resolved = cases[0].config.clone();
+    resolved.ridge.ridge_cells = Some(8);
+    assert_ne!(case_hash(&resolved), hashes[0]);
+    let cells = Plan::from_toml(&format!("[axes]\nlambda = [1e-2, 5e-3]\nridge_cells = [8, 16]\nresolution = 1\n{RELAX}"))
+        .unwrap()
+        .cases()
+        .unwrap();
+    let c: Vec<(f64, Option<u32>)> = cells.iter().map(|c| (c.config.ridge.lambda, c.config.ridge.ridge_cells)).collect();
+    assert_eq!(c, [(1e-2, Some(8)), (1e-2, Some(16)), (5e-3, Some(8)), (5e-3, Some(16))], "the cells vary inside λ");
 }
 
 #[test]

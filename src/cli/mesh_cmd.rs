@@ -40,6 +40,9 @@ struct MeshSummary {
     vertex_spacing: f64,
     across_ridge_spacing_mid: f64,
     ridge_width_scale: f64,
+    #[serde(flatten)]
+    along_ridge: crate::mesh::BandReport,
+    midpoint_node: bool,
     worst_neighbour_ratio: f64,
     worst_fit_condition: f64,
     mesh_file: &'static str,
@@ -53,8 +56,7 @@ pub fn run(a: MeshArgs) -> Result<(), CliError> {
     let (sheet, mesh) = (&ridge.model.sheet(), &ridge.mesh);
     let q = mesh.mesh.quality();
     let h = crate::mesh::thickness(config.lambda, config.nu);
-    let (w, bis) = (&mesh.grading, &mesh.bisector);
-    let mid = bis.len() / 2;
+    let w = &mesh.grading;
     let s = MeshSummary {
         ridgesim_version: super::VERSION,
         config,
@@ -69,8 +71,10 @@ pub fn run(a: MeshArgs) -> Result<(), CliError> {
         min_spacing: q.min_spacing,
         max_spacing: q.max_spacing,
         vertex_spacing: w[1] - w[0],
-        across_ridge_spacing_mid: mesh.mesh.material[bis[mid + 1]][1] - mesh.mesh.material[bis[mid]][1],
+        across_ridge_spacing_mid: mesh.across_ridge_spacing_mid(),
         ridge_width_scale: config.lambda.cbrt(),
+        along_ridge: crate::mesh::band_report(mesh, config.lambda),
+        midpoint_node: mesh.has_midpoint_node(),
         worst_neighbour_ratio: q.worst_neighbour_ratio,
         worst_fit_condition: sheet.worst_fit_condition(),
         mesh_file: "mesh.vtu",
@@ -92,6 +96,17 @@ pub fn run(a: MeshArgs) -> Result<(), CliError> {
         s.vertex_spacing / h,
         s.across_ridge_spacing_mid,
         s.ridge_width_scale / s.across_ridge_spacing_mid
+    );
+    let b = &s.along_ridge;
+    println!(
+        "  along mid-ridge {:.3e} = {:.1} cells per critical wavelength 2πλ^(2/3) = {:.3e}; band |v| ≤ {:.3e}: longest cell along {:.3e}, worst aspect {:.1}{}",
+        b.along_ridge_spacing_mid,
+        b.cells_per_wavelength,
+        b.critical_wavelength,
+        b.band_half_width,
+        b.band_max_along_spacing,
+        b.band_worst_aspect_ratio,
+        if s.midpoint_node { "; the midpoint is a node" } else { "" }
     );
     println!("  worst neighbour size ratio {:.3}   worst bending-fit condition {:.1}", q.worst_neighbour_ratio, s.worst_fit_condition);
     println!("  wrote {}", path.display());

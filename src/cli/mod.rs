@@ -176,6 +176,12 @@ pub struct RidgeArgs {
     /// §3): a refinement study of the vertex cores. Below ~0.3 corner triangles may collapse.
     #[arg(long = "vertex-floor", default_value_t = crate::mesh::DEFAULT_VERTEX_FLOOR, allow_hyphen_values = true)]
     pub vertex_floor: f64,
+    /// Resolve the ridge: at most 2πλ^{2/3}/N along the ridge (N cells per critical buckling
+    /// wavelength, 2 ≤ N ≤ 64) within 2 ridge widths λ^{1/3} of the ridge line, graded into the
+    /// flanks, and no node at the ridge midpoint (docs/model.md §3). Without it the spacing along
+    /// the ridge is 0.06/resolution at every λ.
+    #[arg(long = "ridge-cells", allow_hyphen_values = true)]
+    pub ridge_cells: Option<u32>,
 }
 
 impl RidgeArgs {
@@ -194,6 +200,7 @@ impl RidgeArgs {
             nu: self.nu,
             nu_b: self.nu_b,
             vertex_floor: self.vertex_floor,
+            ridge_cells: self.ridge_cells,
         };
         c.validate()?;
         Ok(c)

@@ -135,6 +135,11 @@ pub struct Axes {
     /// 0.2 … 2): a value, a list or a linear range, for refinement studies of the vertex cores.
     #[serde(default = "default_vertex_floor")]
     pub vertex_floor: NumberAxis,
+    /// Cells per critical wavelength along the ridge (`--ridge-cells`, 2 … 64; default: the
+    /// mesh without the resolved band): a value or a list, for refinement studies along the
+    /// ridge (docs/model.md §3).
+    #[serde(default)]
+    pub ridge_cells: Option<OneOrMany<u32>>,
     /// Resting branch the case starts from, `outward` or `sharp` (default outward; `both` for
     /// the relax protocol only).
     #[serde(default = "default_start")]
@@ -516,7 +521,7 @@ impl Plan {
     }
 
     /// The cases: the Cartesian product of the axes in the order λ, dihedral, flanks,
-    /// resolution, vertex floor, start, shell (the last varying fastest), each validated.
+    /// resolution, vertex floor, ridge cells, start, shell (the last varying fastest), each validated.
     pub fn cases(&self) -> Result<Vec<Case>, InputError> {
         self.validate_settings()?;
         let a = &self.axes;
@@ -525,6 +530,7 @@ impl Plan {
         let flanks = a.flanks.values();
         let resolutions = a.resolution.as_ref().map(OneOrMany::values);
         let floors = a.vertex_floor.values("axes.vertex_floor", false)?;
+        let ridge_cells: Vec<Option<u32>> = a.ridge_cells.as_ref().map_or(vec![None], |r| r.values().into_iter().map(Some).collect());
         let starts = a.start.values();
         let shells = a.shell.values();
         distinct("axes.lambda", &lambdas)?;
@@ -534,6 +540,7 @@ impl Plan {
             distinct("axes.resolution", r)?;
         }
         distinct("axes.vertex_floor", &floors)?;
+        distinct("axes.ridge_cells", &ridge_cells)?;
         distinct("axes.start", &starts)?;
         distinct("axes.shell", &shells)?;
         for (i, s) in starts.iter().enumerate() {
@@ -566,7 +573,11 @@ impl Plan {
         for (il, &lambda) in lambdas.iter().enumerate() {
             for (id, &dihedral_deg) in dihedrals.iter().enumerate() {
                 for (ifl, &fl) in flanks.iter().enumerate() {
-                    for (ir, (iv, &vertex_floor)) in (0..n_res).flat_map(|ir| floors.iter().enumerate().map(move |f| (ir, f))) {
+                    let cells = &ridge_cells;
+                    let mesh_axes = (0..n_res).flat_map(|ir| {
+                        floors.iter().enumerate().flat_map(move |f| cells.iter().copied().enumerate().map(move |c| (ir, f, c)))
+                    });
+                    for (ir, (iv, &vertex_floor), (ic, ridge_cells)) in mesh_axes {
                         let resolution = resolutions.as_ref().map_or_else(|| crate::default_resolution(lambda), |r| r[ir]);
                         let ridge = RidgeConfig {
                             lambda,
@@ -576,6 +587,7 @@ impl Plan {
                             nu: self.material.nu,
                             nu_b: self.material.nu_b,
                             vertex_floor,
+                            ridge_cells,
                         };
                         ridge.validate().map_err(|e| {
                             let field = match e.field.as_str() {
@@ -587,6 +599,7 @@ impl Plan {
                                 "nu" => "material.nu".into(),
                                 "nu-b" => "material.nu_b".into(),
                                 "vertex-floor" => at("axes.vertex_floor", iv),
+                                "ridge-cells" => at("axes.ridge_cells", ic),
                                 other => other.to_string(),
                             };
                             InputError::new(field, e.message)

@@ -150,6 +150,9 @@ pub struct Row {
     /// Finest vertex spacing, units of h (docs/model.md §3).
     #[serde(default = "crate::config::default_vertex_floor")]
     pub vertex_floor: f64,
+    /// Cells per critical wavelength along the ridge (None: the mesh without the resolved band).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ridge_cells: Option<u32>,
     /// Starting branch.
     pub start: Start,
     /// ok, not_result, failed or missing.
@@ -256,6 +259,7 @@ pub fn row(store: &Store, index: usize, hash: &str, config: &CaseConfig) -> Resu
         flanks: r.flanks,
         resolution: r.resolution,
         vertex_floor: r.vertex_floor,
+        ridge_cells: r.ridge_cells,
         start: config.start,
         status: Status::Missing,
         headline: None,
@@ -362,7 +366,8 @@ impl Table {
                 ["load", "delta", "stable", "converged"].map(String::from).into_iter().chain((1..=k).map(|j| format!("eig_{j}"))).collect()
             }
         };
-        let mut out = format!("index,hash,lambda,dihedral_deg,flanks,resolution,vertex_floor,start,status,{},seconds\n", cols.join(","));
+        let mut out =
+            format!("index,hash,lambda,dihedral_deg,flanks,resolution,vertex_floor,ridge_cells,start,status,{},seconds\n", cols.join(","));
         for r in &self.rows {
             let values: Vec<String> = match &r.headline {
                 None => vec![String::new(); cols.len()],
@@ -402,7 +407,7 @@ impl Table {
                     .collect(),
             };
             out += &format!(
-                "{},{},{},{},{},{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{},{},{},{},{}\n",
                 r.index,
                 r.hash,
                 r.lambda,
@@ -410,6 +415,7 @@ impl Table {
                 r.flanks.name(),
                 r.resolution,
                 r.vertex_floor,
+                r.ridge_cells.map_or(String::new(), |n| n.to_string()),
                 start_name(r.start),
                 r.status.name(),
                 values.join(","),

@@ -23,7 +23,8 @@ impl Rng {
 }
 
 pub fn ridge_sheet(lambda: f64, dihedral: f64, flanks: Flanks, resolution: u32) -> Sheet {
-    let spec = MeshSpec { lambda, nu: 1.0 / 3.0, flanks, resolution, vertex_floor: ridgesim::mesh::DEFAULT_VERTEX_FLOOR };
+    let spec =
+        MeshSpec { lambda, nu: 1.0 / 3.0, flanks, resolution, vertex_floor: ridgesim::mesh::DEFAULT_VERTEX_FLOOR, ridge_cells: None };
     let rm = spec.build().unwrap();
     let g = RidgeGeometry::new(dihedral, flanks).unwrap();
     Sheet::ridge(&rm, &g).unwrap()

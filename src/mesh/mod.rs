@@ -16,6 +16,9 @@
 use crate::error::InputError;
 use crate::geometry::{Flanks, RidgeGeometry, SheetEdge};
 
+pub mod band;
+pub use band::{BandReport, RIDGE_CELLS_RANGE, band_report, critical_wavelength};
+
 /// A triangle mesh in material coordinates; triangles are counter-clockwise.
 #[derive(Clone, Debug)]
 pub struct Mesh {
@@ -101,6 +104,10 @@ pub struct MeshSpec {
     /// The finest spacing at the vertices in units of h (docs/model.md §3; default
     /// [`DEFAULT_VERTEX_FLOOR`]), for refinement studies of the vertex cores.
     pub vertex_floor: f64,
+    /// Cells per critical wavelength 2πλ^{2/3} X along the ridge (docs/model.md §3, "along the
+    /// ridge"): `Some(n)` builds the resolved-ridge mesh of [`band`]; `None` the mesh whose
+    /// spacing along the ridge is 0.06/N X at every λ.
+    pub ridge_cells: Option<u32>,
 }
 
 /// The vertex floor of docs/model.md §3: finest spacing 0.4 h.
@@ -147,6 +154,14 @@ impl MeshSpec {
             return Err(InputError::new("resolution", format!("got {}, allowed 1 ≤ resolution ≤ 128", self.resolution)));
         }
         crate::error::in_range("vertex-floor", self.vertex_floor, VERTEX_FLOOR_RANGE.0, VERTEX_FLOOR_RANGE.1)?;
+        if let Some(n) = self.ridge_cells
+            && !(RIDGE_CELLS_RANGE.0..=RIDGE_CELLS_RANGE.1).contains(&n)
+        {
+            return Err(InputError::new(
+                "ridge-cells",
+                format!("got {n}, allowed {} ≤ ridge-cells ≤ {}", RIDGE_CELLS_RANGE.0, RIDGE_CELLS_RANGE.1),
+            ));
+        }
         Ok(())
     }
 
@@ -160,7 +175,21 @@ impl MeshSpec {
         let across = (self.lambda.cbrt() / 20.0).max(w[1]);
         let beta = grading.beta;
         let first = move |dist: f64| (beta * dist).clamp(0.0, across);
-        Ok(ridge_mesh_mapped(&w, self.flanks, &first))
+        Ok(match self.band(&grading) {
+            Some(b) => band::band_mesh(&w, self.flanks, &first, b),
+            None => ridge_mesh_mapped(&w, self.flanks, &first),
+        })
+    }
+
+    /// The band of the resolved-ridge mesh (None without `ridge_cells`): spacing along the ridge
+    /// 2πλ^{2/3}/n, never coarser than the default mesh's 0.06/N, within
+    /// [`band::BAND_HALF_WIDTH`] ridge widths λ^{1/3} of the ridge line.
+    fn band(&self, grading: &Grading) -> Option<band::Band> {
+        let n = self.ridge_cells?;
+        Some(band::Band {
+            spacing: (critical_wavelength(self.lambda) / n as f64).min(grading.s_max),
+            half_width: band::BAND_HALF_WIDTH * self.lambda.cbrt(),
+        })
     }
 }
 
@@ -270,6 +299,28 @@ pub fn ridge_mesh_mapped(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) -
     let bisector = (-m..=m).map(|iv| index[key(0, iv)]).collect();
     let vertex_nodes = [index[key(-m, 0)], index[key(m, 0)]];
     RidgeMesh { mesh: Mesh { material, triangles }, node_edges, vertex_nodes, ridge_line, bisector, grading: w.to_vec() }
+}
+
+impl RidgeMesh {
+    /// Is the ridge midpoint a node? It is on the default mesh (where it has four triangles and
+    /// shows a curvature dimple, docs/model.md §3); on the resolved-ridge mesh it is the centre
+    /// of the middle cell of the ridge line.
+    pub fn has_midpoint_node(&self) -> bool {
+        self.ridge_line.len() % 2 == 1
+    }
+
+    /// The ridge-line node(s) at the midpoint: the midpoint node, or the two ends of the middle
+    /// cell.
+    pub fn midpoint_nodes(&self) -> Vec<usize> {
+        let n = self.ridge_line.len();
+        if self.has_midpoint_node() { vec![self.ridge_line[n / 2]] } else { vec![self.ridge_line[n / 2 - 1], self.ridge_line[n / 2]] }
+    }
+
+    /// The first spacing across the ridge at mid-ridge: the smallest |v| of a bisector node off
+    /// the ridge line.
+    pub fn across_ridge_spacing_mid(&self) -> f64 {
+        self.bisector.iter().map(|&i| self.mesh.material[i][1].abs()).filter(|&v| v > 0.0).fold(f64::INFINITY, f64::min)
+    }
 }
 
 /// Signed area of a material triangle (positive when counter-clockwise).
@@ -420,7 +471,7 @@ mod tests {
     use super::*;
 
     fn spec(lambda: f64, resolution: u32, flanks: Flanks) -> MeshSpec {
-        MeshSpec { lambda, nu: 1.0 / 3.0, flanks, resolution, vertex_floor: DEFAULT_VERTEX_FLOOR }
+        MeshSpec { lambda, nu: 1.0 / 3.0, flanks, resolution, vertex_floor: DEFAULT_VERTEX_FLOOR, ridge_cells: None }
     }
 
     #[test]
@@ -476,6 +527,112 @@ mod tests {
         for bad in [0.19, 2.01, f64::NAN] {
             let e = MeshSpec { vertex_floor: bad, ..spec(lambda, 2, Flanks::Short) }.validate().unwrap_err();
             assert_eq!(e.field, "vertex-floor");
+        }
+    }
+
+    /// Mirror symmetry about u = 0 and v = 0: every reflected node is a node.
+    fn assert_mirror_symmetric(m: &Mesh) {
+        let key = |u: f64, v: f64| ((u * 1e12).round() as i64, (v * 1e12).round() as i64);
+        let set: std::collections::HashSet<_> = m.material.iter().map(|p| key(p[0], p[1])).collect();
+        for p in &m.material {
+            assert!(set.contains(&key(-p[0], p[1])) && set.contains(&key(p[0], -p[1])), "no mirror image of {p:?}");
+        }
+    }
+
+    /// Triangles per node.
+    fn valence(m: &Mesh) -> Vec<usize> {
+        let mut n = vec![0; m.material.len()];
+        for t in &m.triangles {
+            for &i in t {
+                n[i] += 1;
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn the_resolved_ridge_meets_the_band_spacing_and_keeps_the_mesh_rules() {
+        for (lambda, flanks, cells) in [
+            (1e-2, Flanks::Short, 2),
+            (1e-3, Flanks::Short, 8),
+            (1e-3, Flanks::Long, 8),
+            (2.5e-4, Flanks::Short, 4),
+            (1e-4, Flanks::Short, 2),
+        ] {
+            let s = MeshSpec { ridge_cells: Some(cells), ..spec(lambda, 1, flanks) };
+            let rm = s.build().unwrap();
+            let m = &rm.mesh;
+            m.check().unwrap();
+            let q = m.quality();
+            let what = format!("λ = {lambda}, {flanks:?}, n = {cells}");
+            assert!(q.worst_neighbour_ratio <= 1.5, "{what}: neighbour ratio {}", q.worst_neighbour_ratio);
+            let h = thickness(lambda, 1.0 / 3.0);
+            assert!(q.min_spacing >= 0.29 * h && q.min_spacing <= 0.41 * h, "{what}: vertex floor {} h", q.min_spacing / h);
+            let area: f64 = m.lumped_areas().iter().sum();
+            assert!((area - flanks.corner_v()).abs() < 1e-12, "{what}: area {area}");
+            assert_mirror_symmetric(m);
+            // Along the ridge: at most 2πλ^{2/3}/n in the band, and no finer than half that in
+            // the middle (dyadic halving). Where the default mesh's 0.06/N is finer (thick
+            // sheets: no cell is halved), the ridge line is staggered at the middle with a cell
+            // of 1.5 × 0.06/N.
+            let b = band::band_report(&rm, lambda);
+            let s_max = Grading::new(lambda, 1.0 / 3.0, 1, DEFAULT_VERTEX_FLOOR).s_max;
+            let target = (critical_wavelength(lambda) / cells as f64).min(s_max);
+            let bound = if target < s_max { target } else { 1.5 * s_max };
+            assert!(b.band_max_along_spacing <= bound * (1.0 + 1e-12), "{what}: {} > {bound}", b.band_max_along_spacing);
+            assert!(b.along_ridge_spacing_mid > 0.5 * target && b.along_ridge_spacing_mid <= target * (1.0 + 1e-12), "{what}");
+            // No midpoint node, and every ridge-line node between the vertices has six triangles.
+            assert!(!rm.has_midpoint_node(), "{what}");
+            let val = valence(m);
+            let line = &rm.ridge_line;
+            for &i in &line[1..line.len() - 1] {
+                assert_eq!(val[i], 6, "{what}: ridge-line node at u = {} has {} triangles", m.material[i][0], val[i]);
+            }
+            // The ridge line runs from A to B along v = 0, the middle cell straddles u = 0.
+            assert!(line.windows(2).all(|w| m.material[w[1]][0] > m.material[w[0]][0] && m.material[w[0]][1] == 0.0));
+            let mid = rm.midpoint_nodes();
+            assert_eq!(mid.len(), 2);
+            assert!((m.material[mid[0]][0] + m.material[mid[1]][0]).abs() < 1e-15);
+            // The bisector: nodes on u = 0 from C− to C+, none on the ridge line.
+            assert!(rm.bisector.windows(2).all(|w| m.material[w[1]][1] > m.material[w[0]][1]));
+            assert!(rm.bisector.iter().all(|&i| m.material[i][0] == 0.0 && m.material[i][1] != 0.0));
+            // Across the ridge: the default mesh's first spacing at mid-ridge, λ^{1/3}/20 at most
+            // (twice that with long flanks, whose rows are spread twice as far).
+            let across = rm.across_ridge_spacing_mid();
+            assert_eq!(across, spec(lambda, 1, flanks).build().unwrap().across_ridge_spacing_mid(), "{what}");
+            assert!(across <= 2.0 * flanks.corner_v() * lambda.cbrt() / 20.0 * 1.0001, "{what}: across {across}");
+        }
+    }
+
+    #[test]
+    fn doubling_the_ridge_cells_halves_the_spacing_along_the_ridge() {
+        let mut last: Option<(f64, usize)> = None;
+        for cells in [4, 8, 16] {
+            let rm = MeshSpec { ridge_cells: Some(cells), ..spec(2.5e-4, 1, Flanks::Short) }.build().unwrap();
+            let b = band::band_report(&rm, 2.5e-4);
+            assert!(b.cells_per_wavelength >= cells as f64, "n = {cells}: {} cells per wavelength", b.cells_per_wavelength);
+            if let Some((spacing, nodes)) = last {
+                assert!(
+                    (b.along_ridge_spacing_mid / spacing - 0.5f64).abs() < 1e-9,
+                    "n = {cells}: {} after {spacing}",
+                    b.along_ridge_spacing_mid
+                );
+                assert!(rm.mesh.material.len() > nodes);
+            }
+            last = Some((b.along_ridge_spacing_mid, rm.mesh.material.len()));
+        }
+    }
+
+    #[test]
+    fn the_default_mesh_keeps_its_midpoint_node_and_ridge_cells_are_validated() {
+        let rm = spec(1e-3, 1, Flanks::Short).build().unwrap();
+        assert!(rm.has_midpoint_node());
+        assert_eq!(valence(&rm.mesh)[rm.midpoint_nodes()[0]], 4, "the default mesh's midpoint has four triangles");
+        let b = band::band_report(&rm, 1e-3);
+        assert!((b.along_ridge_spacing_mid - rm.mesh.material[rm.ridge_line[rm.ridge_line.len() / 2 + 1]][0]).abs() < 1e-15);
+        for bad in [0, 1, 65, u32::MAX] {
+            let e = MeshSpec { ridge_cells: Some(bad), ..spec(1e-3, 1, Flanks::Short) }.validate().unwrap_err();
+            assert_eq!(e.field, "ridge-cells");
         }
     }
 

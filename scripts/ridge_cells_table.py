@@ -1,0 +1,44 @@
+#!/usr/bin/env python3
+"""The along-ridge convergence table (issue 30) from the buckle directories that
+scripts/ridge_cells_study.sh wrote: one row per (λ, n), and the change from n to 2n.
+Usage: scripts/ridge_cells_table.py OUTDIR [--markdown]   (stdlib only)"""
+import json, os, sys
+
+out = sys.argv[1]
+seconds = {}
+if os.path.exists(os.path.join(out, "seconds.txt")):
+    for line in open(os.path.join(out, "seconds.txt")):
+        l, n, s = line.split()
+        seconds[(l, n)] = float(s)
+rows = []
+for name in sorted(os.listdir(out)):
+    p = os.path.join(out, name, "summary.json")
+    if not os.path.exists(p):
+        continue
+    d = json.load(open(p))
+    l, n = name[1:].split("-n")
+    t = d["threshold"]
+    nr = d.get("new_ridges") or {}
+    rows.append(dict(
+        lam=float(l), lam_s=l, n=n, nodes=d["nodes"], delta_c=t["delta"], e0=d["rest"]["energy"], ec=t["energy"],
+        ratio=d["energy_ratio"], gamma=d.get("gamma"), max_ratio=t["max_ratio"],
+        pos=d.get("buckle_position"), new=nr.get("count") if isinstance(nr, dict) else nr,
+        seconds=seconds.get((l, n), d.get("seconds", {}).get("total") if isinstance(d.get("seconds"), dict) else None)))
+rows.sort(key=lambda r: (-r["lam"], -1 if r["n"] == "none" else int(r["n"])))
+md = "--markdown" in sys.argv
+hdr = ["λ", "n", "nodes", "Δ_c", "E_c", "E_c/E₀", "Γ", "peak ε/(hC)", "buckle pos", "new ridges", "s", "ΔΔ_c", "ΔE_c", "Δpeak", "Δpos"]
+print("| " + " | ".join(hdr) + " |" if md else ",".join(hdr))
+if md:
+    print("|" + "---|" * len(hdr))
+prev = {}
+for r in rows:
+    p = prev.get(r["lam_s"]) if r["n"] != "none" else None
+    rel = lambda k: "" if p is None or p[k] in (None, 0) or r[k] is None else f"{(r[k] - p[k]) / p[k] * 100:+.2f}%"
+    dpos = "" if p is None or p["pos"] is None or r["pos"] is None else f"{r['pos'] - p['pos']:+.3f}"
+    f = lambda x, fmt: "" if x is None else format(x, fmt)
+    cells = [r["lam_s"], "default" if r["n"] == "none" else r["n"], str(r["nodes"]), f(r["delta_c"], ".5e"), f(r["ec"], ".5f"),
+             f(r["ratio"], ".4f"), f(r["gamma"], ".4g"), f(r["max_ratio"], ".4f"), f(r["pos"], ".3f"), str(r["new"]),
+             f(r["seconds"], ".0f"), rel("delta_c"), rel("ec"), rel("max_ratio"), dpos]
+    print("| " + " | ".join(cells) + " |" if md else ",".join(cells))
+    if r["n"] != "none":
+        prev[r["lam_s"]] = r
