@@ -342,7 +342,7 @@ fn the_ratio_peak_position_is_measured_from_the_nearer_vertex() {
 /// The resolved-ridge mesh (no midpoint node, docs/model.md §3): the profiles of a relaxed ridge
 /// are mirror symmetric and complete (the bisector segment across the ridge line, which no edge
 /// joins, is measured), the middle segment of the ridge line is observed like any other, and the
-/// bisector's midpoint dimple is much smaller than the default mesh's. At resolution 1 the default
+/// bisector has no midpoint dimple (the default mesh's has one). At resolution 1 the default
 /// mesh is coarse along the ridge: the resting energy on the resolved ridge is 2.5% lower.
 #[test]
 fn the_profiles_of_the_resolved_ridge_are_symmetric_and_miss_no_segment() {
@@ -367,23 +367,21 @@ fn the_profiles_of_the_resolved_ridge_are_symmetric_and_miss_no_segment() {
     let k = p.bisector_curvature.len();
     assert_eq!(k % 2, 1);
     assert_eq!(p.bisector_v[k / 2], 0.0);
+    // Inside the band every node has six triangles, on the bisector too: |C_⊥| peaks on the
+    // ridge line and falls off smoothly (no dimple), where the default mesh's four-triangle
+    // midpoint node dips to 0.43 of the peak.
     let peak = p.bisector_curvature.iter().map(|c| c.abs()).fold(0.0, f64::max);
-    // The bisector node next to the ridge line (v = λ^{1/3}/20) has five triangles (the
-    // staggered strip below it, the mirror-flipped one above): |C_⊥| dips there by about a
-    // fifth (0.79 of the peak measured), where the default mesh's four-triangle midpoint node
-    // dips to 0.43.
-    let peak = p.bisector_curvature.iter().map(|c| c.abs()).fold(0.0, f64::max);
-    let dip = p.bisector_curvature[k / 2].abs() / peak;
+    assert_eq!(p.bisector_curvature[k / 2].abs(), peak, "{:?}", &p.bisector_curvature[k / 2 - 3..k / 2 + 4]);
+    for i in k / 2..k / 2 + 3 {
+        assert!(p.bisector_curvature[i + 1].abs() < p.bisector_curvature[i].abs(), "{:?}", &p.bisector_curvature[k / 2..k / 2 + 4]);
+    }
+    let line_mid = p.curvature[n / 2].abs();
+    assert!((p.bisector_curvature[k / 2].abs() / line_mid - 1.0).abs() < 0.01, "bisector {peak} vs ridge line {line_mid} at the midpoint");
     let default_ridge = base.build().unwrap();
     let d = ridgesim::observe::ridge_profile(&default_ridge, &ridgesim::solve::relax::Relaxation::default().run(&default_ridge).unwrap().q);
-    let default_dip = d
-        .bisector_curvature
-        .iter()
-        .map(|c| c.abs())
-        .fold(f64::INFINITY, f64::min)
-        .min(d.bisector_curvature[d.bisector_curvature.len() / 2].abs())
-        / d.bisector_curvature.iter().map(|c| c.abs()).fold(0.0, f64::max);
-    assert!(dip > 0.75 && dip > default_dip + 0.2, "bisector dip {dip} (default mesh {default_dip})");
+    let dc = &d.bisector_curvature;
+    let default_dip = dc[dc.len() / 2].abs() / dc.iter().map(|c| c.abs()).fold(0.0, f64::max);
+    assert!(default_dip < 0.6, "the default mesh's midpoint dimple: {default_dip}");
     assert!(p.ridge_width().is_finite() && p.ridge_width() > 0.0);
     // Nothing is left out at the midpoint: the mean near it is the middle segment's own.
     let (e, c) = p.near_midpoint();

@@ -5,18 +5,22 @@
 //! (it meets the sheet edge at distance w_j from the vertex and is spread across the ridge by the
 //! same concave map), but each row carries its own points along the ridge instead of sharing the
 //! columns of a tensor grid:
-//! - row 0, the ridge line, has the vertex grading w_k near each vertex and then a uniform spacing
-//!   of at most 2πλ^{2/3} X / n (n cells per critical wavelength) up to the midpoint, which is the
-//!   centre of a cell, not a node: no node of the ridge line has other than six triangles;
-//! - each row above keeps the points of the row below, thinned 2:1 wherever the row's target
-//!   spacing allows: the band spacing inside a band of [`BAND_HALF_WIDTH`] ridge widths λ^{1/3}
-//!   of the ridge line, growing at [`SPACING_GROWTH`] per unit distance beyond it and away from
-//!   the sheet edges, never coarser than the default mesh's spacing there;
+//! - all rows take their points from one fine set B: the 1-D grading's points w_k, each cell
+//!   longer than the band spacing 2πλ^{2/3} X / n (n cells per critical wavelength) halved
+//!   until it is not; each row keeps B's points up to a level per cell: all of them inside a band
+//!   of [`BAND_HALF_WIDTH`] ridge widths λ^{1/3} of the ridge line, one level fewer per row
+//!   beyond it (the target spacing growing at [`SPACING_GROWTH`] per unit distance), the default
+//!   mesh's cells next to the sheet edges, one level more per cell inward;
+//! - inside the band the even rows, the ridge line first, are staggered against the odd ones
+//!   (they carry the midpoints of B's cells), so the middle cell of the ridge line straddles the
+//!   midpoint, which is not a node, and every node of the band has six triangles, on the ridge
+//!   line and on the bisector alike;
 //! - the strip between two rows is triangulated by walking both rows at once (the diagonal to the
 //!   nearer point, ties broken parallel to the nearest sheet edge, as in the default mesh).
 //!
 //! One quadrant (u ≤ 0, v ≥ 0) is built and mirrored about u = 0 and v = 0, so the mesh is mirror
-//! symmetric; the bisector u = 0 is a mesh line above and below the central cell.
+//! symmetric. The bisector u = 0 holds a node on every aligned row: every other row inside the
+//! band, every row beyond.
 
 use super::{Mesh, NodeEdges, RidgeMesh, row_map, row_map_parameter};
 use crate::geometry::{Flanks, SheetEdge};
@@ -98,16 +102,23 @@ fn fine_set(w: &[f64], spacing: f64) -> (Vec<Point>, Vec<u32>) {
     (b, halvings)
 }
 
-/// The ridge line's left half: B's points up to the start b_S of the first halved cell (at
-/// most the third-last point), then the midpoints of B's cells after the one that starts at b_S,
-/// the last half a cell short of the midpoint d = ½, which is the centre of the middle cell. The
-/// ridge line is so staggered against the row above it, and every node on it has six triangles.
-fn ridge_line_points(b: &[Point]) -> Vec<f64> {
-    let leading_grading_points = b.iter().take_while(|p| p.level == 0).count();
-    let start = (leading_grading_points - 1).min(b.len() - 3);
-    let mut out: Vec<f64> = b[..=start].iter().map(|p| p.d).collect();
-    out.extend(b[start + 1..].windows(2).map(|x| 0.5 * (x[0].d + x[1].d)));
+/// A row staggered against the rows beside it: its `aligned` points up to the last at or before
+/// `start` (the start of B's first halved cell; at most the third-last point), then the midpoints
+/// of the aligned cells after the one that starts there, the last half a cell short of the
+/// bisector d = ½, so that the middle cell straddles u = 0. Between a staggered and an aligned
+/// row every node has three triangles on that side.
+fn stagger(aligned: &[f64], start: f64) -> Vec<f64> {
+    let s = aligned.iter().rposition(|&d| d <= start).unwrap_or(0).min(aligned.len() - 3);
+    let mut out = aligned[..=s].to_vec();
+    out.extend(aligned[s + 1..].windows(2).map(|x| 0.5 * (x[0] + x[1])));
     out
+}
+
+/// The start of B's first halved cell (its last grading point before the first halving; at most
+/// the third-last point of B).
+fn stagger_start(b: &[Point]) -> f64 {
+    let leading_grading_points = b.iter().take_while(|p| p.level == 0).count();
+    b[(leading_grading_points - 1).min(b.len() - 3)].d
 }
 
 /// The points of B that row j keeps: its sheet-edge point w_j and, in each grading cell to its
@@ -152,9 +163,11 @@ pub(super) fn band_mesh(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) ->
     // Left halves of the rows, d ascending; rows j ≥ 1 are subsets of B and end at the
     // bisector d = ½ (= w_M, a grading point).
     let (b, halvings) = fine_set(w, band.spacing);
+    let all: Vec<f64> = b.iter().map(|p| p.d).collect();
     let mut left: Vec<Vec<f64>> = Vec::with_capacity(m + 1);
-    left.push(ridge_line_points(&b));
+    left.push(all);
     let mut levels = halvings.clone();
+    let mut row_levels = vec![halvings.clone()];
     for j in 1..=m {
         let wj = w[j];
         for k in j + 1..=m {
@@ -177,6 +190,25 @@ pub(super) fn band_mesh(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) ->
             levels[k] = levels[k].max(levels[k - 1].saturating_sub(1));
         }
         left.push(row_points(&b, wj, &levels));
+        row_levels.push(levels.clone());
+    }
+    // Inside the band the rows alternate: the even ones (the ridge line first) staggered against
+    // the odd ones, up to the last even row whose neighbour above still lies in the band at
+    // mid-ridge. So every node of the band between the vertex grading and the sheet edges has six
+    // triangles, on the bisector too; the one node of other valence on the bisector sits at the
+    // band's edge, where C_⊥ is small.
+    // A row is staggered only where the rows beside it carry B's full halvings: from the start
+    // of B's first halved cell, or from where the row above leaves the sheet edge's coarser
+    // first cells behind.
+    let b_start = stagger_start(&b);
+    let mut staggered = vec![false; m + 1];
+    let mut j = 0;
+    while j + 1 <= m && (j == 0 || rows.v(j + 1, 0.5) <= band.half_width) && left[j].len() >= 3 {
+        let above = &row_levels[j + 1];
+        let full_from = (j + 2..=m).rev().take_while(|&k| above[k] == halvings[k]).last().unwrap_or(m);
+        left[j] = stagger(&left[j], b_start.max(w[full_from - 1]));
+        staggered[j] = true;
+        j += 2;
     }
 
     // Nodes: rows r = −M … M (v ascending), each from u = −½ to ½.
@@ -189,7 +221,7 @@ pub(super) fn band_mesh(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) ->
         let half = &left[j];
         // Full row: the left half, then the right half mirrored (the bisector point once).
         let mut full: Vec<(f64, f64)> = half.iter().map(|&d| (d - 0.5, sv * rows.v(j, d))).collect();
-        let skip = usize::from(j >= 1);
+        let skip = usize::from(!staggered[j]);
         full.extend(half.iter().rev().skip(skip).map(|&d| (0.5 - d, sv * rows.v(j, d))));
         let flank_sides: &[i8] = if r == 0 {
             &[-1, 1]
@@ -235,17 +267,28 @@ pub(super) fn band_mesh(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) ->
                 triangles.push(if su * sv > 0 { [ids[0], ids[2], ids[1]] } else { ids });
             }
         }
-        if j == 0 {
-            // The middle cell of the ridge line and the bisector point above and below it.
-            let (a, b) = (left[0].len() - 1, left[0].len());
-            let centre = left[1].len() - 1;
-            triangles.push([node(0, a), node(0, b), node(1, centre)]);
-            triangles.push([node(0, b), node(0, a), node(-1, centre)]);
+        if staggered[j] || staggered[j + 1] {
+            // The middle cell of the staggered row and the bisector point of the aligned one,
+            // above and below the ridge line.
+            let (lo, hi) = (j as i64, j as i64 + 1);
+            for sv in [1i64, -1] {
+                let t = if staggered[j] {
+                    let (a, b) = (left[j].len() - 1, left[j].len());
+                    [node(sv * lo, a), node(sv * lo, b), node(sv * hi, left[j + 1].len() - 1)]
+                } else {
+                    let (a, b) = (left[j + 1].len() - 1, left[j + 1].len());
+                    [node(sv * lo, left[j].len() - 1), node(sv * hi, b), node(sv * hi, a)]
+                };
+                triangles.push(if sv < 0 { [t[0], t[2], t[1]] } else { t });
+            }
         }
     }
 
     let ridge_line = row_nodes[m].clone();
-    let bisector = (-(m as i64)..=(m as i64)).filter(|&r| r != 0).map(|r| node(r, full_len(r.unsigned_abs() as usize) / 2)).collect();
+    let bisector = (-(m as i64)..=(m as i64))
+        .filter(|&r| !staggered[r.unsigned_abs() as usize])
+        .map(|r| node(r, full_len(r.unsigned_abs() as usize) / 2))
+        .collect();
     let vertex_nodes = [ridge_line[0], *ridge_line.last().expect("the ridge line has nodes")];
     RidgeMesh { mesh: Mesh { material, triangles }, node_edges, vertex_nodes, ridge_line, bisector, grading: w.to_vec() }
 }
@@ -335,7 +378,8 @@ mod tests {
         for &wk in &w {
             assert!(b.iter().any(|p| p.d == wk && p.level == 0));
         }
-        let line = ridge_line_points(&b);
+        let all: Vec<f64> = b.iter().map(|p| p.d).collect();
+        let line = stagger(&all, stagger_start(&b));
         // The grading points of the unhalved cells, then midpoints of B's cells.
         assert_eq!(&line[..3], &[0.0, 0.01, 0.02]);
         let last_cell = 0.2 / 32.0;

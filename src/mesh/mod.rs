@@ -588,6 +588,12 @@ mod tests {
             for &i in &line[1..line.len() - 1] {
                 assert_eq!(val[i], 6, "{what}: ridge-line node at u = {} has {} triangles", m.material[i][0], val[i]);
             }
+            // Inside the band the rows alternate staggered and aligned: the bisector nodes there
+            // have six triangles too (the one of other valence sits at the band's edge).
+            let half_width = band::BAND_HALF_WIDTH * lambda.cbrt();
+            for &i in rm.bisector.iter().filter(|&&i| m.material[i][1].abs() < 0.5 * half_width) {
+                assert_eq!(val[i], 6, "{what}: bisector node at v = {} has {} triangles", m.material[i][1], val[i]);
+            }
             // The ridge line runs from A to B along v = 0, the middle cell straddles u = 0.
             assert!(line.windows(2).all(|w| m.material[w[1]][0] > m.material[w[0]][0] && m.material[w[0]][1] == 0.0));
             let mid = rm.midpoint_nodes();
