@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
 """The along-ridge convergence table (issue 30) from the buckle directories that
-scripts/ridge_cells_study.sh wrote: one row per (λ, n), and the change from n to 2n.
+scripts/ridge_cells_study.sh wrote: one row per (λ, n), and the change from n to 2n; or the
+imperfection table of scripts/imperfection_study.sh (rows "a<amplitude>s<seed>" against the
+perfect sheet).
 Usage: scripts/ridge_cells_table.py OUTDIR [--markdown]   (stdlib only)"""
 import json, os, sys
 
@@ -24,7 +26,15 @@ for name in sorted(os.listdir(out)):
         ratio=d["energy_ratio"], gamma=d.get("gamma"), max_ratio=t["max_ratio"],
         pos=d.get("buckle_position"), new=nr.get("count") if isinstance(nr, dict) else nr,
         seconds=seconds.get((l, n), d.get("seconds", {}).get("total") if isinstance(d.get("seconds"), dict) else None)))
-rows.sort(key=lambda r: (-r["lam"], -1 if r["n"] == "none" else int(r["n"])))
+def order(n):
+    if n == "none":
+        return (0, 0, "")
+    if n.isdigit():
+        return (1, int(n), "")
+    return (2, 0, n)  # imperfection rows of scripts/imperfection_study.sh: "perfect" first
+
+
+rows.sort(key=lambda r: (-r["lam"], order(r["n"])))
 md = "--markdown" in sys.argv
 hdr = ["λ", "n", "nodes", "Δ_c", "E_c", "E_c/E₀", "Γ", "peak ε/(hC)", "buckle pos", "new ridges", "s", "ΔΔ_c", "ΔE_c", "Δpeak", "Δpos"]
 print("| " + " | ".join(hdr) + " |" if md else ",".join(hdr))
@@ -32,7 +42,8 @@ if md:
     print("|" + "---|" * len(hdr))
 prev = {}
 for r in rows:
-    p = prev.get(r["lam_s"]) if r["n"] != "none" else None
+    # n → 2n rows against the row above; imperfect rows against the perfect one.
+    p = None if r["n"] in ("none", "perfect") else prev.get(r["lam_s"])
     rel = lambda k: "" if p is None or p[k] in (None, 0) or r[k] is None else f"{(r[k] - p[k]) / p[k] * 100:+.2f}%"
     dpos = "" if p is None or p["pos"] is None or r["pos"] is None else f"{r['pos'] - p['pos']:+.3f}"
     f = lambda x, fmt: "" if x is None else format(x, fmt)
@@ -40,5 +51,5 @@ for r in rows:
              f(r["ratio"], ".4f"), f(r["gamma"], ".4g"), f(r["max_ratio"], ".4f"), f(r["pos"], ".3f"), str(r["new"]),
              f(r["seconds"], ".0f"), rel("delta_c"), rel("ec"), rel("max_ratio"), dpos]
     print("| " + " | ".join(cells) + " |" if md else ",".join(cells))
-    if r["n"] != "none":
+    if r["n"].isdigit() or r["n"] == "perfect":
         prev[r["lam_s"]] = r

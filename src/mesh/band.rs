@@ -171,10 +171,11 @@ pub(super) fn band_mesh(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) ->
     for j in 1..=m {
         let wj = w[j];
         for k in j + 1..=m {
-            // The coarsest level whose spacing in cell k meets the band's target; next to the sheet edge level 0, one more per cell inward (each row's first
-            // cells are the default mesh's, and the halvings come in 2:1 steps along the row);
-            // at most one level coarser than the row below (2:1 steps between rows).
-            // (The row rises away from the vertex: its lowest point in the cell decides.)
+            // The coarsest level whose spacing in cell k meets the band's target (the row rises
+            // away from the vertex: its lowest point in the cell decides); next to the sheet edge
+            // level 0, one more per cell inward (each row's first cells are the default mesh's,
+            // and the halvings come in 2:1 steps along the row); at most one level coarser than
+            // the row below (2:1 steps between rows).
             let cell = w[k] - w[k - 1];
             let target = band.spacing + SPACING_GROWTH * (rows.v(j, w[k - 1]) - band.half_width).max(0.0);
             let needed = if cell <= target { 0 } else { (cell / target).log2().ceil() as u32 };
@@ -192,18 +193,17 @@ pub(super) fn band_mesh(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) ->
         left.push(row_points(&b, wj, &levels));
         row_levels.push(levels.clone());
     }
-    // Inside the band the rows alternate: the even ones (the ridge line first) staggered against
-    // the odd ones, up to the last even row whose neighbour above still lies in the band at
-    // mid-ridge. So every node of the band between the vertex grading and the sheet edges has six
-    // triangles, on the bisector too; the one node of other valence on the bisector sits at the
-    // band's edge, where C_⊥ is small.
-    // A row is staggered only where the rows beside it carry B's full halvings: from the start
-    // of B's first halved cell, or from where the row above leaves the sheet edge's coarser
-    // first cells behind.
+    // Inside the band the rows alternate: the even ones (the ridge line first, which so far holds
+    // all of B) staggered against the odd ones, up to the last even row whose neighbour above
+    // still lies in the band at mid-ridge. So every node of the band between the vertex grading
+    // and the sheet edges has six triangles, on the bisector too; the one node of other valence
+    // on the bisector sits at the band's edge, where C_⊥ is small. A row is staggered only where
+    // the rows beside it carry B's full halvings: from the start of B's first halved cell, or
+    // from where the row above leaves the sheet edge's coarser first cells behind.
     let b_start = stagger_start(&b);
     let mut staggered = vec![false; m + 1];
     let mut j = 0;
-    while j + 1 <= m && (j == 0 || rows.v(j + 1, 0.5) <= band.half_width) && left[j].len() >= 3 {
+    while j < m && (j == 0 || rows.v(j + 1, 0.5) <= band.half_width) && left[j].len() >= 3 {
         let above = &row_levels[j + 1];
         let full_from = (j + 2..=m).rev().take_while(|&k| above[k] == halvings[k]).last().unwrap_or(m);
         left[j] = stagger(&left[j], b_start.max(w[full_from - 1]));
