@@ -8,16 +8,17 @@ set -euo pipefail
 bin=$1; out=$2; lambda=$3; cells=$4; amps=$5; seeds=$6; shift 6
 mkdir -p "$out"
 run() {
-  local dir=$1; shift
+  local label=$1; shift
+  local dir="$out/l$lambda-n$label"
   [[ -s $dir/summary.json ]] && return 0
   local start end; start=$(date +%s.%N)
   "$bin" buckle --lambda "$lambda" --ridge-cells "$cells" "$@" --quiet --out "$dir" > "$dir.log" 2>&1 || echo "failed: $dir (see $dir.log)"
   end=$(date +%s.%N)
-  echo "$(basename "$dir" | sed 's/^l\([^-]*\)-n/\1 /') $(echo "$end - $start" | bc)" >> "$out/seconds.txt"
+  echo "$lambda $label $(echo "$end - $start" | bc)" >> "$out/seconds.txt"
 }
-run "$out/l$lambda-nperfect" "$@"
+run perfect "$@"
 for a in $amps; do
   for s in $seeds; do
-    run "$out/l$lambda-na${a}s$s" --imperfection "$a" --seed "$s" "$@"
+    run "a${a}s$s" --imperfection "$a" --seed "$s" "$@"
   done
 done

@@ -31,7 +31,7 @@ def order(n):
         return (0, 0, "")
     if n.isdigit():
         return (1, int(n), "")
-    return (2, 0, n)  # imperfection rows of scripts/imperfection_study.sh: "perfect" first
+    return (2, 0, "" if n == "perfect" else n)  # scripts/imperfection_study.sh: "perfect" first
 
 
 rows.sort(key=lambda r: (-r["lam"], order(r["n"])))

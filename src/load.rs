@@ -119,6 +119,33 @@ pub struct LoadStep {
     pub q: Vec<f64>,
 }
 
+/// Where a load path's time went, by phase (issue 30 item 5: measure before cutting): wall
+/// seconds and Newton solves of the resting equilibrium, of the load steps, of the bisection's
+/// trials (those that found the pre-buckled branch, and those that left it: `branch_iterations`
+/// exceeded), and of the final relaxation of the first buckled state (the snap). Not part of the
+/// path's result: a resumed path counts only what it computed itself.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PathTimings {
+    /// The resting equilibrium.
+    pub rest_seconds: f64,
+    /// Load steps (solves, seconds) before the threshold was bracketed, the last one included.
+    pub stepping_solves: usize,
+    /// Seconds of those.
+    pub stepping_seconds: f64,
+    /// Bisection trials that stayed on the pre-buckled branch.
+    pub bisection_solves: usize,
+    /// Seconds of those.
+    pub bisection_seconds: f64,
+    /// Trials (steps or bisection) that left the branch.
+    pub departed_solves: usize,
+    /// Seconds of those.
+    pub departed_seconds: f64,
+    /// The first buckled state relaxed to the end.
+    pub snap_seconds: f64,
+    /// Newton iterations of that relaxation (0 when a step found it already relaxed).
+    pub snap_iterations: usize,
+}
+
 /// The result of a load path.
 #[derive(Clone, Debug)]
 pub struct LoadPath {
@@ -296,12 +323,14 @@ pub struct LoadRun<'a> {
     workspace: Option<newton::Workspace>,
     /// Newton solves so far.
     solves: usize,
+    /// Where the time went so far.
+    pub timings: PathTimings,
 }
 
 impl<'a> LoadRun<'a> {
     /// A load run on `ridge`; `on_step` is called after each accepted equilibrium.
     pub fn new(ridge: &'a mut Ridge, solve: SolveSettings, load: LoadSettings, on_step: &'a mut dyn FnMut(&LoadStep)) -> LoadRun<'a> {
-        LoadRun { ridge, solve, load, on_step, checkpoint: None, workspace: None, solves: 0 }
+        LoadRun { ridge, solve, load, on_step, checkpoint: None, workspace: None, solves: 0, timings: PathTimings::default() }
     }
 
     /// Newton solves this run has made so far (all entries together).
@@ -473,7 +502,9 @@ impl LoadRun<'_> {
     /// `on_step`; and the vertex distance there.
     fn rest(&mut self, q_start: &[f64]) -> Result<(LoadStep, f64), LoadError> {
         let start = self.start(q_start);
+        let t = std::time::Instant::now();
         let mut rest = self.equilibrium(0.0, &start)?;
+        self.timings.rest_seconds += t.elapsed().as_secs_f64();
         let d0 = vertex_distance(self.ridge, &rest.q);
         rest.delta = 0.0;
         (self.on_step)(&rest);
@@ -581,10 +612,19 @@ impl LoadRun<'_> {
                         self.emit(&cp, stop_delta);
                         return Ok(LoadPath { rest: cp.rest, steps: cp.steps, threshold: None, buckled: None });
                     }
-                    match self.continue_branch(load, &last.q)? {
+                    let t = std::time::Instant::now();
+                    let continued = self.continue_branch(load, &last.q)?;
+                    let seconds = t.elapsed().as_secs_f64();
+                    match continued {
                         // Past the threshold: the state reached on the way.
-                        Continued::Departed(q) => cp.phase = Phase::Bisecting { growth, hi_load: load, hi: Beyond::Departed(q) },
+                        Continued::Departed(q) => {
+                            (self.timings.departed_solves, self.timings.departed_seconds) =
+                                (self.timings.departed_solves + 1, self.timings.departed_seconds + seconds);
+                            cp.phase = Phase::Bisecting { growth, hi_load: load, hi: Beyond::Departed(q) }
+                        }
                         Continued::Equilibrium(mut step) => {
+                            (self.timings.stepping_solves, self.timings.stepping_seconds) =
+                                (self.timings.stepping_solves + 1, self.timings.stepping_seconds + seconds);
                             step.delta = approach(cp.d0, vertex_distance(self.ridge, &step.q));
                             step.buckled = collapsed(&last, &step) && !cp.steps.is_empty();
                             // A big jump in Δ on a pre-buckled step: take a smaller step instead.
@@ -619,9 +659,18 @@ impl LoadRun<'_> {
                     if hi_load / lo.load - 1.0 >= self.load.threshold_tolerance {
                         // Geometric midpoint (arithmetic while the lower end is the unloaded rest state).
                         let mid_load = if lo.load > 0.0 { (lo.load * hi_load).sqrt() } else { 0.5 * hi_load };
-                        cp.phase = match self.continue_branch(mid_load, &lo.q)? {
-                            Continued::Departed(q) => Phase::Bisecting { growth, hi_load: mid_load, hi: Beyond::Departed(q) },
+                        let t = std::time::Instant::now();
+                        let continued = self.continue_branch(mid_load, &lo.q)?;
+                        let seconds = t.elapsed().as_secs_f64();
+                        cp.phase = match continued {
+                            Continued::Departed(q) => {
+                                (self.timings.departed_solves, self.timings.departed_seconds) =
+                                    (self.timings.departed_solves + 1, self.timings.departed_seconds + seconds);
+                                Phase::Bisecting { growth, hi_load: mid_load, hi: Beyond::Departed(q) }
+                            }
                             Continued::Equilibrium(mut mid) => {
+                                (self.timings.bisection_solves, self.timings.bisection_seconds) =
+                                    (self.timings.bisection_solves + 1, self.timings.bisection_seconds + seconds);
                                 mid.delta = approach(cp.d0, vertex_distance(self.ridge, &mid.q));
                                 mid.buckled = collapsed(&lo, &mid);
                                 if mid.buckled {
@@ -637,10 +686,16 @@ impl LoadRun<'_> {
                         continue;
                     }
                     // The first buckled state, relaxed to the end.
+                    let t = std::time::Instant::now();
                     let mut hi = match hi {
                         Beyond::Step(s) => s,
-                        Beyond::Departed(q) => self.equilibrium(hi_load, &q)?,
+                        Beyond::Departed(q) => {
+                            let s = self.equilibrium(hi_load, &q)?;
+                            self.timings.snap_iterations += s.iterations;
+                            s
+                        }
                     };
+                    self.timings.snap_seconds += t.elapsed().as_secs_f64();
                     hi.delta = approach(cp.d0, vertex_distance(self.ridge, &hi.q));
                     hi.buckled = collapsed(&lo, &hi);
                     cp.steps.sort_by(|a, b| a.load.total_cmp(&b.load));

@@ -57,6 +57,7 @@ fn kill_when(mut child: Child, out: &Path, when: impl Fn(usize, &str) -> bool) -
 fn summary(out: &Path) -> serde_json::Value {
     let mut j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     j.as_object_mut().unwrap().remove("seconds").expect("seconds");
+    j.as_object_mut().unwrap().remove("timings").expect("timings");
     j
 }
 

@@ -98,6 +98,17 @@ pub struct AtDeltaSummary {
     pub files: Vec<String>,
 }
 
+/// Where a buckling run's time went (issue 30 item 5).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BuckleTimings {
+    /// The load path, by phase.
+    pub path: crate::load::PathTimings,
+    /// The displacement-controlled states (`at_delta`), seconds.
+    pub at_delta_seconds: f64,
+    /// Profiles, new ridges, vertex cores and fits after the path, seconds.
+    pub observables_seconds: f64,
+}
+
 /// The summary of a buckling run (`summary.json` of `ridgesim buckle`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BuckleSummary {
@@ -124,6 +135,10 @@ pub struct BuckleSummary {
     pub steps: usize,
     /// Wall time, seconds.
     pub seconds: f64,
+    /// Where the time went: the load path's phases ([`crate::load::PathTimings`]) and the
+    /// observables after it (None in summaries made before 0.3.2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timings: Option<BuckleTimings>,
     /// Whether the ridge buckled within the load steps allowed.
     pub buckled: bool,
     /// The threshold (None when it did not buckle).
@@ -229,7 +244,7 @@ pub fn buckle_resumable(
     resume: Option<Checkpoint>,
 ) -> Result<Buckling, crate::Error> {
     let t0 = std::time::Instant::now();
-    let (path, controlled) = {
+    let (path, controlled, path_timings, at_delta_seconds) = {
         let mut run = LoadRun::new(ridge, solve, load, on_step);
         if let Some(f) = checkpoint {
             run.checkpoint = Some(f);
@@ -238,14 +253,16 @@ pub fn buckle_resumable(
             Some(cp) => run.resume(cp)?,
             None => run.run(start)?,
         };
+        let t = std::time::Instant::now();
         let mut controlled = Vec::new();
         if path.threshold.is_some() {
             for &target in at_delta {
                 controlled.push(run.at_delta(&path, target, 1e-4)?);
             }
         }
-        (path, controlled)
+        (path, controlled, run.timings, t.elapsed().as_secs_f64())
     };
+    let t_observe = std::time::Instant::now();
     let config = ridge.config;
     let e_rest = path.rest.energies.elastic();
     let rest_profile = profile_of(ridge, &path.rest);
@@ -268,6 +285,7 @@ pub fn buckle_resumable(
         },
         steps: path.steps.len(),
         seconds: 0.0,
+        timings: None,
         buckled: path.buckled.is_some(),
         threshold: None,
         buckled_state: None,
@@ -351,6 +369,7 @@ pub fn buckle_resumable(
             states.push(NamedState { name, step: s.clone(), profile, cells: Vec::new() });
         }
     }
+    summary.timings = Some(BuckleTimings { path: path_timings, at_delta_seconds, observables_seconds: t_observe.elapsed().as_secs_f64() });
     summary.seconds = t0.elapsed().as_secs_f64();
     Ok(Buckling { path, at_delta: controlled, summary, states })
 }
