@@ -10,8 +10,9 @@ out = sys.argv[1]
 seconds = {}
 if os.path.exists(os.path.join(out, "seconds.txt")):
     for line in open(os.path.join(out, "seconds.txt")):
-        l, n, s = line.split()
-        seconds[(l, n)] = float(s)
+        fields = line.split()
+        if len(fields) == 3:
+            seconds[(fields[0], fields[1])] = float(fields[2])
 rows = []
 for name in sorted(os.listdir(out)):
     p = os.path.join(out, name, "summary.json")
