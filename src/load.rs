@@ -31,6 +31,11 @@ pub struct LoadSettings {
     pub imperfection: f64,
     /// Seed of the imperfection.
     pub seed: u64,
+    /// Amplitude (units of X) of a persistent shape imperfection ([`shape_imperfection`]): the
+    /// sheet's stress-free shape deviates from flat by a smooth seeded bump field of this height
+    /// along the ridge; 0 = none. Left out of the JSON when 0, so earlier settings hash as before.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub shape_imperfection: f64,
     /// Lowest Hessian eigenvalues (plain metric, κ/X²) recorded at every equilibrium; 0 = none.
     pub modes: usize,
     /// Newton iterations allowed when continuing the pre-buckled branch from a nearby stable
@@ -55,6 +60,7 @@ impl Default for LoadSettings {
             threshold_tolerance: 1e-3,
             imperfection: 0.0,
             seed: 1,
+            shape_imperfection: 0.0,
             modes: 0,
             branch_iterations: 15,
             energy_scale: None,
@@ -75,6 +81,7 @@ impl LoadSettings {
         crate::error::positive("max-load", self.max_load)?;
         crate::error::positive("threshold-tolerance", self.threshold_tolerance)?;
         crate::error::in_range("imperfection", self.imperfection, 0.0, 0.1)?;
+        crate::error::in_range("shape-imperfection", self.shape_imperfection, 0.0, 1e-2)?;
         Ok(())
     }
 }
@@ -298,6 +305,76 @@ pub fn imperfection(ridge: &Ridge, amplitude: f64, seed: u64) -> Vec<f64> {
         })
         .collect();
     sheet.reduce(&x)
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// The smooth seeded bump field of [`shape_imperfection`] at material point (u, v): random
+/// amplitudes and phases of the along-ridge waves cos(2πm(u + ½) + θ_m), m = 1 … M, from the
+/// ridge length X down to the critical wavelength 2πλ^{2/3} (M = ⌊1/(2πλ^{2/3})⌋, at least 1),
+/// tapered by cos(πu) so that it vanishes at the vertices (which stay on their lines), scaled to
+/// unit rms along the ridge line, times a Gaussian exp(−(v/λ^{1/3})²) across the ridge: a
+/// deviation where the ridge buckles, on the scales it buckles at.
+pub fn imperfection_field(lambda: f64, seed: u64) -> impl Fn(f64, f64) -> f64 {
+    let waves = ((1.0 / crate::mesh::critical_wavelength(lambda)).floor() as usize).max(1);
+    let mut rng = crate::rng::SplitMix64::new(seed);
+    let modes: Vec<(f64, f64)> = (1..=waves).map(|_| (rng.symmetric(), std::f64::consts::PI * rng.symmetric())).collect();
+    let along = move |u: f64| -> f64 {
+        let waves: f64 = modes
+            .iter()
+            .enumerate()
+            .map(|(k, (a, theta))| a * (2.0 * std::f64::consts::PI * (k + 1) as f64 * (u + 0.5) + theta).cos())
+            .sum();
+        waves * (std::f64::consts::PI * u).cos()
+    };
+    // Unit rms along the ridge line (midpoint rule, 64 points per shortest wave at least).
+    let samples = 64 * waves.max(64);
+    let rms =
+        ((0..samples).map(|k| along(-0.5 + (k as f64 + 0.5) / samples as f64).powi(2)).sum::<f64>() / samples as f64).sqrt().max(1e-300);
+    let width = lambda.cbrt();
+    move |u: f64, v: f64| along(u) / rms * (-(v / width).powi(2)).exp()
+}
+
+/// A persistent shape imperfection (docs/model.md §6, issue 30 item 4): the stress-free shape of
+/// the sheet deviates from flat by `amplitude` × [`imperfection_field`] along the flank normals.
+/// The model's reference curvature becomes C⁰ += C(x₀ + A φ n) − C(x₀), x₀ the sharp fold (its
+/// crease's own curvature cancels), the reference metric stays (the flat one unless a shell's):
+/// unlike `imperfection`, which the resting relaxation removes again, this stays in the energy
+/// along the whole path. Amplitude 0 leaves the model as it is.
+pub fn shape_imperfection(ridge: &mut Ridge, amplitude: f64, seed: u64) {
+    if amplitude == 0.0 {
+        return;
+    }
+    let field = imperfection_field(ridge.config.lambda, seed);
+    let sheet = ridge.model.sheet();
+    let (plus, minus) = (ridge.geometry.flank_normal(1), ridge.geometry.flank_normal(-1));
+    let crease = crate::vec3::normalize(crate::vec3::add(plus, minus));
+    let bumped: Vec<crate::vec3::Vec3> = (0..sheet.n_nodes())
+        .map(|i| {
+            let [u, v] = sheet.mesh.material[i];
+            let n = if v > 0.0 {
+                plus
+            } else if v < 0.0 {
+                minus
+            } else {
+                crease
+            };
+            crate::vec3::add(sheet.x0[i], crate::vec3::scale(amplitude * field(u, v), n))
+        })
+        .collect();
+    let flat = crate::energy::Reference::from_configuration(sheet, &sheet.x0);
+    let shaped = crate::energy::Reference::from_configuration(sheet, &bumped);
+    let change: Vec<crate::vec3::Vec3> = shaped.curvature.iter().zip(&flat.curvature).map(|(a, b)| crate::vec3::sub(*a, *b)).collect();
+    let n_triangles = sheet.mesh.triangles.len();
+    let reference = ridge.model.reference.get_or_insert_with(|| crate::energy::Reference {
+        metric: vec![[[1.0, 0.0], [0.0, 1.0]]; n_triangles],
+        curvature: vec![[0.0; 3]; n_triangles],
+    });
+    for (c, d) in reference.curvature.iter_mut().zip(change) {
+        *c = crate::vec3::add(*c, d);
+    }
 }
 
 /// A load path on a ridge: its settings, progress callback and the equilibria it computes

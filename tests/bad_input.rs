@@ -144,6 +144,9 @@ fn every_bad_input_exits_2_with_one_line_and_writes_nothing() {
     add(&["buckle", "--threshold-tolerance", "nan"], "threshold-tolerance");
     add(&["buckle", "--imperfection", "nan"], "imperfection");
     add(&["buckle", "--imperfection", "inf"], "imperfection");
+    add(&["buckle", "--shape-imperfection", "0.02"], "shape-imperfection");
+    add(&["buckle", "--shape-imperfection", "nan"], "shape-imperfection");
+    add(&["buckle", "--shape-imperfection", "-1e-6"], "shape-imperfection");
     // (--seed takes no hyphen values: the error names the stray '-1'.)
     add(&["buckle", "--seed", "-1", "--imperfection", "1e-3"], "'-1'");
     add(&["buckle", "--max-steps", "0"], "max-steps");

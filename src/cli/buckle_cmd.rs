@@ -47,7 +47,14 @@ pub struct BuckleArgs {
     /// Amplitude (units of X) of a seeded random normal imperfection added at rest, 0 ≤ A ≤ 0.1.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub imperfection: f64,
-    /// Seed of the imperfection (needs --imperfection; default 1).
+    /// Height (units of X) of a persistent shape imperfection, 0 ≤ A ≤ 1e-2: the sheet's
+    /// stress-free shape deviates from flat by a smooth seeded bump field along the ridge
+    /// (wavelengths from X down to 2πλ^{2/3}, across it a Gaussian of width λ^{1/3}), which stays
+    /// in the energy along the path. (--imperfection perturbs only the start of the resting
+    /// relaxation, which relaxes it away.)
+    #[arg(long = "shape-imperfection", default_value_t = 0.0, allow_hyphen_values = true)]
+    pub shape_imperfection: f64,
+    /// Seed of the imperfection (needs --imperfection or --shape-imperfection; default 1).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Resting branch the path starts from: outward (the rest state of docs/model.md §5, the
@@ -83,7 +90,12 @@ impl BuckleArgs {
         }
         crate::error::in_range("threshold-tolerance", self.threshold_tolerance, 1e-8, 0.5)?;
         crate::error::in_range("imperfection", self.imperfection, 0.0, 0.1)?;
-        requires(self.seed.is_some() && self.imperfection == 0.0, "seed", "--imperfection")?;
+        crate::error::in_range("shape-imperfection", self.shape_imperfection, 0.0, 1e-2)?;
+        requires(
+            self.seed.is_some() && self.imperfection == 0.0 && self.shape_imperfection == 0.0,
+            "seed",
+            "--imperfection or --shape-imperfection",
+        )?;
         if self.start == Start::Both {
             return Err(input("start", "a load path starts from one branch: outward or sharp"));
         }
@@ -93,6 +105,7 @@ impl BuckleArgs {
             threshold_tolerance: self.threshold_tolerance,
             imperfection: self.imperfection,
             seed: self.seed.unwrap_or(1),
+            shape_imperfection: self.shape_imperfection,
             max_steps: self.max_steps as usize,
             modes: self.modes as usize,
             ..Default::default()

@@ -244,6 +244,10 @@ pub fn buckle_resumable(
     resume: Option<Checkpoint>,
 ) -> Result<Buckling, crate::Error> {
     let t0 = std::time::Instant::now();
+    // A persistent shape imperfection changes the stress-free state before anything is solved
+    // (a reference state, but not a shell's).
+    let shell = ridge.model.reference.is_some();
+    crate::load::shape_imperfection(ridge, load.shape_imperfection, load.seed);
     let (path, controlled, path_timings, at_delta_seconds) = {
         let mut run = LoadRun::new(ridge, solve, load, on_step);
         if let Some(f) = checkpoint {
@@ -272,7 +276,7 @@ pub fn buckle_resumable(
         config,
         load_settings: load,
         start: None,
-        shell: ridge.model.reference.is_some(),
+        shell,
         work: None,
         nodes: ridge.model.sheet().n_nodes(),
         rest: RestSummary {
