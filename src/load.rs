@@ -307,6 +307,10 @@ pub fn imperfection(ridge: &Ridge, amplitude: f64, seed: u64) -> Vec<f64> {
     sheet.reduce(&x)
 }
 
+/// How many times a solve's Newton iterations the final relaxation of the first buckled state
+/// may take (a descent through the snap, not a step along a branch).
+pub const SNAP_ITERATION_FACTOR: usize = 4;
+
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
@@ -431,9 +435,15 @@ impl LoadRun<'_> {
 
     /// The certified equilibrium at this load from `from`, with its observables.
     fn equilibrium(&mut self, load: f64, from: &[f64]) -> Result<LoadStep, LoadError> {
+        self.equilibrium_within(load, from, self.solve.max_iterations)
+    }
+
+    /// [`LoadRun::equilibrium`] with at most `max_iterations` Newton iterations.
+    fn equilibrium_within(&mut self, load: f64, from: &[f64], max_iterations: usize) -> Result<LoadStep, LoadError> {
         self.set_load(load);
         self.solves += 1;
-        let m = self.minimize(from, &self.solve.clone()).map_err(|error| LoadError::Minimize { load, error })?;
+        let settings = SolveSettings { max_iterations, ..self.solve };
+        let m = self.minimize(from, &settings).map_err(|error| LoadError::Minimize { load, error })?;
         self.observe(load, m)
     }
 
@@ -767,7 +777,11 @@ impl LoadRun<'_> {
                     let mut hi = match hi {
                         Beyond::Step(s) => s,
                         Beyond::Departed(q) => {
-                            let s = self.equilibrium(hi_load, &q)?;
+                            // The snap is a long descent to a far state, longer on finer meshes
+                            // (1.25e-4, 75k nodes: |g| = 472 after 500 iterations): it gets
+                            // SNAP_ITERATION_FACTOR times the solve's iterations.
+                            let budget = self.solve.max_iterations.saturating_mul(SNAP_ITERATION_FACTOR);
+                            let s = self.equilibrium_within(hi_load, &q, budget)?;
                             self.timings.snap_iterations += s.iterations;
                             s
                         }
