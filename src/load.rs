@@ -341,21 +341,16 @@ pub fn imperfection_field(lambda: f64, seed: u64) -> impl Fn(f64, f64) -> f64 {
     move |u: f64, v: f64| along(u) / rms * (-(v / width).powi(2)).exp()
 }
 
-/// A persistent shape imperfection (docs/model.md §6, issue 30 item 4): the stress-free shape of
-/// the sheet deviates from flat by `amplitude` × [`imperfection_field`] along the flank normals.
-/// The model's reference curvature becomes C⁰ += C(x₀ + A φ n) − C(x₀), x₀ the sharp fold (its
-/// crease's own curvature cancels), the reference metric stays (the flat one unless a shell's):
-/// unlike `imperfection`, which the resting relaxation removes again, this stays in the energy
-/// along the whole path. Amplitude 0 leaves the model as it is.
-pub fn shape_imperfection(ridge: &mut Ridge, amplitude: f64, seed: u64) {
-    if amplitude == 0.0 {
-        return;
-    }
+/// The sharp fold x₀ bumped by `amplitude` × [`imperfection_field`] along the flank normals
+/// (along their bisector on the ridge line): the shape whose curvature change from the fold
+/// [`shape_imperfection`] makes stress-free. The vertices stay on their lines (the field is zero
+/// there) and edge nodes in their mirror planes (which hold the flank normals).
+pub fn imperfect_shape(ridge: &Ridge, amplitude: f64, seed: u64) -> Vec<crate::vec3::Vec3> {
     let field = imperfection_field(ridge.config.lambda, seed);
     let sheet = ridge.model.sheet();
     let (plus, minus) = (ridge.geometry.flank_normal(1), ridge.geometry.flank_normal(-1));
     let crease = crate::vec3::normalize(crate::vec3::add(plus, minus));
-    let bumped: Vec<crate::vec3::Vec3> = (0..sheet.n_nodes())
+    (0..sheet.n_nodes())
         .map(|i| {
             let [u, v] = sheet.mesh.material[i];
             let n = if v > 0.0 {
@@ -367,7 +362,21 @@ pub fn shape_imperfection(ridge: &mut Ridge, amplitude: f64, seed: u64) {
             };
             crate::vec3::add(sheet.x0[i], crate::vec3::scale(amplitude * field(u, v), n))
         })
-        .collect();
+        .collect()
+}
+
+/// A persistent shape imperfection (docs/model.md §6, issue 30 item 4): the stress-free shape of
+/// the sheet deviates from flat by `amplitude` × [`imperfection_field`] along the flank normals.
+/// The model's reference curvature becomes C⁰ += C(x₀ + A φ n) − C(x₀), x₀ the sharp fold (its
+/// crease's own curvature cancels), the reference metric stays (the flat one unless a shell's):
+/// unlike `imperfection`, which the resting relaxation removes again, this stays in the energy
+/// along the whole path. Amplitude 0 leaves the model as it is.
+pub fn shape_imperfection(ridge: &mut Ridge, amplitude: f64, seed: u64) {
+    if amplitude == 0.0 {
+        return;
+    }
+    let bumped = imperfect_shape(ridge, amplitude, seed);
+    let sheet = ridge.model.sheet();
     let flat = crate::energy::Reference::from_configuration(sheet, &sheet.x0);
     let shaped = crate::energy::Reference::from_configuration(sheet, &bumped);
     let change: Vec<crate::vec3::Vec3> = shaped.curvature.iter().zip(&flat.curvature).map(|(a, b)| crate::vec3::sub(*a, *b)).collect();

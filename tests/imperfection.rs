@@ -3,31 +3,10 @@
 //! stays in the energy along the path instead of being relaxed away at rest.
 
 use ridgesim::config::RidgeConfig;
-use ridgesim::load::{imperfection_field, shape_imperfection};
+use ridgesim::load::{imperfect_shape, imperfection_field, shape_imperfection};
 
 fn ridge() -> ridgesim::config::Ridge {
     RidgeConfig { lambda: 2e-3, resolution: 1, ridge_cells: Some(4), ..Default::default() }.build().unwrap()
-}
-
-/// The bumped sharp fold the imperfection is made from.
-fn bumped(r: &ridgesim::config::Ridge, amplitude: f64, seed: u64) -> Vec<[f64; 3]> {
-    let field = imperfection_field(r.config.lambda, seed);
-    let sheet = r.model.sheet();
-    let (plus, minus) = (r.geometry.flank_normal(1), r.geometry.flank_normal(-1));
-    let crease = ridgesim::vec3::normalize(ridgesim::vec3::add(plus, minus));
-    (0..sheet.n_nodes())
-        .map(|i| {
-            let [u, v] = sheet.mesh.material[i];
-            let n = if v > 0.0 {
-                plus
-            } else if v < 0.0 {
-                minus
-            } else {
-                crease
-            };
-            ridgesim::vec3::add(sheet.x0[i], ridgesim::vec3::scale(amplitude * field(u, v), n))
-        })
-        .collect()
 }
 
 #[test]
@@ -56,7 +35,13 @@ fn the_imperfect_sheet_is_bending_free_in_its_bumped_shape_relative_to_the_fold(
     shape_imperfection(&mut r, amplitude, 3);
     // C(x) − C⁰ at the bumped fold is the fold's own curvature: the same bending energy there
     // (the embedding is linear, so the reduced coordinates represent it exactly).
-    let x = bumped(&r, amplitude, 3);
+    let x = imperfect_shape(&r, amplitude, 3);
+    // The bumped fold is the fold where the field vanishes (the vertices) and differs elsewhere.
+    let x0s = &r.model.sheet().x0;
+    for k in r.mesh.vertex_nodes {
+        assert!(ridgesim::vec3::norm(ridgesim::vec3::sub(x[k], x0s[k])) < 1e-15, "vertex {k} moved");
+    }
+    assert!(x.iter().zip(x0s).any(|(a, b)| ridgesim::vec3::norm(ridgesim::vec3::sub(*a, *b)) > 0.5 * amplitude));
     let q = r.model.sheet().reduce(&x);
     let imperfect = r.model.energies(&q).bending;
     assert!((imperfect / fold - 1.0).abs() < 1e-9, "bending {imperfect} at the bumped fold vs {fold} at the fold");
