@@ -44,6 +44,11 @@ pub struct ThresholdSummary {
     pub energies: Energies,
     /// Peak |ε_ss|/(h C_⊥) along the ridge (cylinder value 0.61).
     pub max_ratio: f64,
+    /// Where that peak sits, as a fraction of the ridge length from the nearer vertex
+    /// (`RidgeProfile::max_ratio_position`): the position of the threshold, which converges
+    /// along the ridge where the snap's landing does not (docs/full/studies/ridge_cells).
+    #[serde(default)]
+    pub max_ratio_position: Option<f64>,
     /// Mean ridge-line strain over the middle half.
     pub ridge_strain_mid: f64,
     /// Lowest eigenvalue of the exact Hessian, κ/X² (plain metric).
@@ -315,6 +320,7 @@ pub fn buckle_resumable(
             energy: e_c,
             energies: th.energies,
             max_ratio: th_profile.max_ratio(),
+            max_ratio_position: finite(th_profile.max_ratio_position()),
             ridge_strain_mid: th.ridge_strain,
             lowest_eigenvalue: th.lowest_eigenvalue,
             load_precision: bk.load / th.load - 1.0,
