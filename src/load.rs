@@ -27,7 +27,8 @@ pub struct LoadSettings {
     /// threshold, so Δ is known at least as precisely).
     pub threshold_tolerance: f64,
     /// Amplitude (units of X) of the seeded random normal imperfection ([`imperfection`]) that
-    /// [`LoadRun`] adds to the start of the resting relaxation; 0 = none.
+    /// [`LoadRun`] adds to the start of the resting relaxation; 0 = none. The relaxation removes
+    /// it again (measured: E₀ to 1e-14, Δ_c to 1e-8): `shape_imperfection` is the persistent one.
     pub imperfection: f64,
     /// Seed of the imperfection.
     pub seed: u64,

@@ -44,7 +44,9 @@ pub struct BuckleArgs {
     /// Relative precision of the threshold load, 1e-8 ≤ T ≤ 0.5.
     #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
     pub threshold_tolerance: f64,
-    /// Amplitude (units of X) of a seeded random normal imperfection added at rest, 0 ≤ A ≤ 0.1.
+    /// Amplitude (units of X) of a seeded random displacement added to the start of the resting
+    /// relaxation, 0 ≤ A ≤ 0.1; the relaxation removes it again (rest state and threshold as the
+    /// perfect sheet's to ~1e-8): for a persistent imperfection use --shape-imperfection.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub imperfection: f64,
     /// Height (units of X) of a persistent shape imperfection, 0 ≤ A ≤ 1e-2: the sheet's
