@@ -17,7 +17,7 @@ run() {
   local start end; start=$(date +%s.%N)
   "$bin" buckle --lambda "$lambda" --ridge-cells "$cells" "$@" --quiet --out "$dir" > "$dir.log" 2>&1 || echo "failed: $dir (see $dir.log)"
   end=$(date +%s.%N)
-  echo "$lambda $label $(echo "$end - $start" | bc)" >> "$out/seconds.txt"
+  echo "$lambda $label $(awk -v a="$start" -v b="$end" 'BEGIN { print b - a }')" >> "$out/seconds.txt"
 }
 run perfect "$@"
 for a in $amps; do

@@ -14,6 +14,6 @@ for l in $lambdas; do
     start=$(date +%s.%N)
     "$bin" buckle --lambda "$l" "${extra[@]}" --quiet --out "$dir" > "$dir.log" 2>&1 || echo "failed: $l $n (see $dir.log)"
     end=$(date +%s.%N)
-    echo "$l $n $(echo "$end - $start" | bc)" >> "$out/seconds.txt"
+    echo "$l $n $(awk -v a="$start" -v b="$end" 'BEGIN { print b - a }')" >> "$out/seconds.txt"
   done
 done

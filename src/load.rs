@@ -35,6 +35,8 @@ pub struct LoadSettings {
     /// Amplitude (units of X) of a persistent shape imperfection ([`shape_imperfection`]): the
     /// sheet's stress-free shape deviates from flat by a smooth seeded bump field of this height
     /// along the ridge; 0 = none. Left out of the JSON when 0, so earlier settings hash as before.
+    /// It changes the model, so the path's owner applies it once before the path:
+    /// `experiment::buckle` does; a `LoadRun` made by hand calls [`shape_imperfection`] first.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub shape_imperfection: f64,
     /// Lowest Hessian eigenvalues (plain metric, κ/X²) recorded at every equilibrium; 0 = none.
@@ -152,6 +154,12 @@ pub struct PathTimings {
     pub snap_seconds: f64,
     /// Newton iterations of that relaxation (0 when a step found it already relaxed).
     pub snap_iterations: usize,
+}
+
+/// One more solve of `seconds` in a phase of [`PathTimings`].
+fn tally(solves: &mut usize, total: &mut f64, seconds: f64) {
+    *solves += 1;
+    *total += seconds;
 }
 
 /// The result of a load path.
@@ -339,7 +347,11 @@ pub fn imperfection_field(lambda: f64, seed: u64) -> impl Fn(f64, f64) -> f64 {
     let rms =
         ((0..samples).map(|k| along(-0.5 + (k as f64 + 0.5) / samples as f64).powi(2)).sum::<f64>() / samples as f64).sqrt().max(1e-300);
     let width = lambda.cbrt();
-    move |u: f64, v: f64| along(u) / rms * (-(v / width).powi(2)).exp()
+    move |u: f64, v: f64| {
+        let across = (-(v / width).powi(2)).exp();
+        // Far from the ridge the Gaussian underflows: no waves to sum there.
+        if across == 0.0 { 0.0 } else { along(u) / rms * across }
+    }
 }
 
 /// The sharp fold x₀ bumped by `amplitude` × [`imperfection_field`] along the flank normals
@@ -715,13 +727,11 @@ impl LoadRun<'_> {
                     match continued {
                         // Past the threshold: the state reached on the way.
                         Continued::Departed(q) => {
-                            (self.timings.departed_solves, self.timings.departed_seconds) =
-                                (self.timings.departed_solves + 1, self.timings.departed_seconds + seconds);
+                            tally(&mut self.timings.departed_solves, &mut self.timings.departed_seconds, seconds);
                             cp.phase = Phase::Bisecting { growth, hi_load: load, hi: Beyond::Departed(q) }
                         }
                         Continued::Equilibrium(mut step) => {
-                            (self.timings.stepping_solves, self.timings.stepping_seconds) =
-                                (self.timings.stepping_solves + 1, self.timings.stepping_seconds + seconds);
+                            tally(&mut self.timings.stepping_solves, &mut self.timings.stepping_seconds, seconds);
                             step.delta = approach(cp.d0, vertex_distance(self.ridge, &step.q));
                             step.buckled = collapsed(&last, &step) && !cp.steps.is_empty();
                             // A big jump in Δ on a pre-buckled step: take a smaller step instead.
@@ -761,13 +771,11 @@ impl LoadRun<'_> {
                         let seconds = t.elapsed().as_secs_f64();
                         cp.phase = match continued {
                             Continued::Departed(q) => {
-                                (self.timings.departed_solves, self.timings.departed_seconds) =
-                                    (self.timings.departed_solves + 1, self.timings.departed_seconds + seconds);
+                                tally(&mut self.timings.departed_solves, &mut self.timings.departed_seconds, seconds);
                                 Phase::Bisecting { growth, hi_load: mid_load, hi: Beyond::Departed(q) }
                             }
                             Continued::Equilibrium(mut mid) => {
-                                (self.timings.bisection_solves, self.timings.bisection_seconds) =
-                                    (self.timings.bisection_solves + 1, self.timings.bisection_seconds + seconds);
+                                tally(&mut self.timings.bisection_solves, &mut self.timings.bisection_seconds, seconds);
                                 mid.delta = approach(cp.d0, vertex_distance(self.ridge, &mid.q));
                                 mid.buckled = collapsed(&lo, &mid);
                                 if mid.buckled {

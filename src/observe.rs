@@ -86,9 +86,10 @@ fn line_averages(ridge: &Ridge, line: &[usize], strain: &[[f64; 3]], curvature: 
         .map(|w| {
             let mut tris: Vec<usize> = node_tris[w[0]].iter().copied().filter(|t| mesh.triangles[*t].contains(&w[1])).collect();
             if tris.is_empty() {
-                // Two consecutive line nodes with no edge between them (the bisector across the
-                // middle cell of a ridge line without a midpoint node): the triangles at either
-                // node whose centroids lie between the two along the line.
+                // Two consecutive line nodes with no edge between them (on the resolved ridge,
+                // bisector nodes two rows apart, with a staggered row between them: across the
+                // ridge line's middle cell and in the band): the triangles at either node whose
+                // centroids lie between the two along the line.
                 let (a, b) = (mesh.material[w[0]], mesh.material[w[1]]);
                 let dir = [b[0] - a[0], b[1] - a[1]];
                 let along = |p: [f64; 2]| (p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1];

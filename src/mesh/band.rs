@@ -22,8 +22,8 @@
 //! symmetric. The bisector u = 0 holds a node on every aligned row: every other row inside the
 //! band, every row beyond.
 
-use super::{Mesh, NodeEdges, RidgeMesh, row_map, row_map_parameter};
-use crate::geometry::{Flanks, SheetEdge};
+use super::{Mesh, NodeEdges, RidgeMesh, row_map, row_map_parameter, sheet_edges, sides};
+use crate::geometry::Flanks;
 
 /// Half-width of the band around the ridge line in which the along-ridge spacing is held at the
 /// band spacing, in ridge widths λ^{1/3} X (wide enough to hold a new transverse ridge, which
@@ -211,6 +211,9 @@ pub(super) fn band_mesh(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) ->
         j += 2;
     }
 
+    // v of every point of the left halves, once (the four quadrants share them).
+    let left_v: Vec<Vec<f64>> = left.iter().enumerate().map(|(j, half)| half.iter().map(|&d| rows.v(j, d)).collect()).collect();
+
     // Nodes: rows r = −M … M (v ascending), each from u = −½ to ½.
     let mut material = Vec::new();
     let mut node_edges: Vec<NodeEdges> = Vec::new();
@@ -218,18 +221,12 @@ pub(super) fn band_mesh(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) ->
     for r in -(m as i64)..=(m as i64) {
         let j = r.unsigned_abs() as usize;
         let sv = if r < 0 { -1.0 } else { 1.0 };
-        let half = &left[j];
+        let half = left[j].iter().zip(&left_v[j]);
         // Full row: the left half, then the right half mirrored (the bisector point once).
-        let mut full: Vec<(f64, f64)> = half.iter().map(|&d| (d - 0.5, sv * rows.v(j, d))).collect();
+        let mut full: Vec<(f64, f64)> = half.clone().map(|(&d, &v)| (d - 0.5, sv * v)).collect();
         let skip = usize::from(!staggered[j]);
-        full.extend(half.iter().rev().skip(skip).map(|&d| (0.5 - d, sv * rows.v(j, d))));
-        let flank_sides: &[i8] = if r == 0 {
-            &[-1, 1]
-        } else if r < 0 {
-            &[-1]
-        } else {
-            &[1]
-        };
+        full.extend(half.rev().skip(skip).map(|(&d, &v)| (0.5 - d, sv * v)));
+        let flank_sides = sides(r);
         let last = full.len() - 1;
         let mut ids = Vec::with_capacity(full.len());
         for (p, &(u, v)) in full.iter().enumerate() {
@@ -241,13 +238,7 @@ pub(super) fn band_mesh(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) ->
                 (false, true) => &[1],
                 (false, false) => &[],
             };
-            let mut edges = Vec::new();
-            for &a in vertex_sides {
-                for &b in flank_sides {
-                    edges.push(SheetEdge { vertex_side: a, flank_side: b });
-                }
-            }
-            node_edges.push(edges);
+            node_edges.push(sheet_edges(vertex_sides, flank_sides));
         }
         row_nodes.push(ids);
     }

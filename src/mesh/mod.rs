@@ -121,6 +121,21 @@ pub const VERTEX_FLOOR_RANGE: (f64, f64) = (0.2, 2.0);
 /// Which sheet edges a node of the ridge mesh lies on (none, one, or two at a corner).
 pub type NodeEdges = Vec<SheetEdge>;
 
+/// The side(s) of an index or position along one mirror line: −1, +1, or both on the line itself.
+fn sides(i: i64) -> &'static [i8] {
+    match i.signum() {
+        0 => &[-1, 1],
+        -1 => &[-1],
+        _ => &[1],
+    }
+}
+
+/// The sheet edges of a node on the vertex side(s) `vertex_sides` and flank side(s)
+/// `flank_sides` (each −1, +1, or both at a vertex or a far corner), vertex side first.
+fn sheet_edges(vertex_sides: &[i8], flank_sides: &[i8]) -> NodeEdges {
+    vertex_sides.iter().flat_map(|&a| flank_sides.iter().map(move |&b| SheetEdge { vertex_side: a, flank_side: b })).collect()
+}
+
 /// A ridge mesh with the bookkeeping the sheet needs.
 #[derive(Clone, Debug)]
 pub struct RidgeMesh {
@@ -252,29 +267,8 @@ pub fn ridge_mesh_mapped(w: &[f64], flanks: Flanks, first_across: &dyn Fn(f64) -
         for iv in -span..=span {
             index[key(iu, iv)] = material.len();
             material.push([coord_u(iu), coord_v_at(iu, iv)]);
-            let mut edges = Vec::new();
-            if iu.abs() + iv.abs() == m {
-                let su: &[i8] = if iu == 0 {
-                    &[-1, 1]
-                } else if iu < 0 {
-                    &[-1]
-                } else {
-                    &[1]
-                };
-                let sv: &[i8] = if iv == 0 {
-                    &[-1, 1]
-                } else if iv < 0 {
-                    &[-1]
-                } else {
-                    &[1]
-                };
-                for &a in su {
-                    for &b in sv {
-                        edges.push(SheetEdge { vertex_side: a, flank_side: b });
-                    }
-                }
-            }
-            node_edges.push(edges);
+            let on_edge = iu.abs() + iv.abs() == m;
+            node_edges.push(if on_edge { sheet_edges(sides(iu), sides(iv)) } else { Vec::new() });
         }
     }
     let mut triangles = Vec::new();
