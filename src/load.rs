@@ -426,14 +426,28 @@ pub struct LoadRun<'a> {
     workspace: Option<newton::Workspace>,
     /// Newton solves so far.
     solves: usize,
+    /// The branch's tangent at the equilibrium the last prediction started from.
+    tangent: Option<BranchTangent>,
     /// Where the time went so far.
     pub timings: PathTimings,
+}
+
+/// The pre-buckled branch at an equilibrium q of load C_P (docs/model.md §6, the predictor):
+/// along the branch g(q(C), C) = 0, and g is linear in C (the tip potential is C·U), so with the
+/// exact Hessian H at q, dq/dC = −H⁻¹∇U. `offset` = H⁻¹g(q, C) is the Newton correction of
+/// the residual gradient the solve left; the equilibrium at C' is predicted as
+/// q − offset − (C' − C)·H⁻¹∇U, one Euler step with the factorisation the solve left behind.
+struct BranchTangent {
+    q: Vec<f64>,
+    load: f64,
+    offset: Vec<f64>,
+    rate: Vec<f64>,
 }
 
 impl<'a> LoadRun<'a> {
     /// A load run on `ridge`; `on_step` is called after each accepted equilibrium.
     pub fn new(ridge: &'a mut Ridge, solve: SolveSettings, load: LoadSettings, on_step: &'a mut dyn FnMut(&LoadStep)) -> LoadRun<'a> {
-        LoadRun { ridge, solve, load, on_step, checkpoint: None, workspace: None, solves: 0, timings: PathTimings::default() }
+        LoadRun { ridge, solve, load, on_step, checkpoint: None, workspace: None, solves: 0, tangent: None, timings: PathTimings::default() }
     }
 
     /// Newton solves this run has made so far (all entries together).
@@ -469,17 +483,77 @@ impl LoadRun<'_> {
         self.observe(load, m)
     }
 
-    /// Continue the pre-buckled branch to this load with at most `branch_iterations` Newton
-    /// iterations.
-    fn continue_branch(&mut self, load: f64, from: &[f64]) -> Result<Continued, LoadError> {
+    /// Continue the pre-buckled branch from the equilibrium `from` to this load with at most
+    /// `branch_iterations` Newton iterations, from the predicted equilibrium ([`BranchTangent`]).
+    fn continue_branch(&mut self, load: f64, from: &LoadStep) -> Result<Continued, LoadError> {
+        let start = self.predicted(from, load).map_err(|error| LoadError::Minimize { load, error })?;
         self.set_load(load);
         let settings = SolveSettings { max_iterations: self.load.branch_iterations, ..self.solve };
         self.solves += 1;
-        match self.minimize(from, &settings) {
+        match self.minimize(&start, &settings) {
             Ok(m) => Ok(Continued::Equilibrium(self.observe(load, m)?)),
             Err(MinimizeError::MaxIterations { state, .. }) => Ok(Continued::Departed(state.q)),
             Err(error) => Err(LoadError::Minimize { load, error }),
         }
+    }
+
+    /// The start of a solve at `load` continued from the equilibrium `from`: the branch's Euler
+    /// prediction ([`BranchTangent`]), or a fraction ½, ¼ of its step, whichever first has a
+    /// lower energy at `load` than `from` itself; `from` when none has (or when the exact
+    /// Hessian there is not positive definite). Measured (λ = 5.6e-4, n = 8): the load steps'
+    /// Newton iterations 131 → 97 (docs/model.md §6).
+    fn predicted(&mut self, from: &LoadStep, load: f64) -> Result<Vec<f64>, MinimizeError> {
+        if self.tangent.as_ref().is_none_or(|t| t.q != from.q) {
+            self.tangent = None;
+            let n = from.q.len();
+            // g(q, C) = g_el(q) + C ∇U(q): the elastic gradient and ∇U from two evaluations.
+            self.ridge.model.load = None;
+            let mut elastic = vec![0.0; n];
+            self.ridge.model.energy_gradient(&from.q, &mut elastic);
+            set_load(self.ridge, 1.0);
+            let mut unit = vec![0.0; n];
+            self.ridge.model.energy_gradient(&from.q, &mut unit);
+            // H at `from`'s own load (the solve that certified `from` left it factorised).
+            set_load(self.ridge, from.load);
+            let mut rate: Vec<f64> = unit.iter().zip(&elastic).map(|(u, e)| u - e).collect();
+            let mut offset: Vec<f64> = elastic.iter().zip(&rate).map(|(e, r)| e + from.load * r).collect();
+            if self.workspace.is_none() {
+                self.workspace = Some(newton::Workspace::new(&self.ridge.model)?);
+            }
+            let workspace = self.workspace.as_mut().expect("just created");
+            let par = self.solve.par();
+            if !workspace.solve_exact_at(&self.ridge.model, &from.q, &mut rate, par)? {
+                return Ok(from.q.clone());
+            }
+            workspace.solve_exact_at(&self.ridge.model, &from.q, &mut offset, par)?;
+            self.tangent = Some(BranchTangent { q: from.q.clone(), load: from.load, offset, rate });
+        }
+        set_load(self.ridge, load);
+        let tangent = self.tangent.as_ref().expect("just computed");
+        let e_from = self.ridge.model.energies(&from.q).total;
+        let dc = load - tangent.load;
+        for fraction in [1.0, 0.5, 0.25] {
+            let q: Vec<f64> =
+                from.q.iter().zip(tangent.offset.iter().zip(&tangent.rate)).map(|(q, (o, r))| q - fraction * (o + dc * r)).collect();
+            if self.ridge.model.energies(&q).total < e_from {
+                return Ok(q);
+            }
+        }
+        Ok(from.q.clone())
+    }
+
+    /// The final relaxation of the first buckled state (the snap) from `from` at `load`, with
+    /// at most `max_iterations` Newton iterations and the mixed tangent (docs/model.md §5): a
+    /// long descent, not a step along a branch. Measured at λ = 1.25e-4, n = 8 (38,988 nodes),
+    /// from one checkpoint: displacement tangent 388 iterations, 270 s, E = 15.474; mixed 146
+    /// iterations, 112 s, E = 15.420, the new ridge at 0.41 against 0.40 (trust region: 92
+    /// iterations, 85 s and still at E = 16.89).
+    fn snap(&mut self, load: f64, from: &[f64], max_iterations: usize) -> Result<LoadStep, LoadError> {
+        self.set_load(load);
+        self.solves += 1;
+        let settings = SolveSettings { max_iterations, tangent: Tangent::Mixed, ..self.solve };
+        let m = self.minimize_with(from, &settings).map_err(|error| LoadError::Minimize { load, error })?;
+        self.observe(load, m)
     }
 
     /// One Newton solve at the current load, in the path's workspace. Always with the
@@ -489,12 +563,16 @@ impl LoadRun<'_> {
     /// changes (at 1.77e-5 a post-buckled state with four more small ridges, 2.6% higher), and
     /// the pre-buckled branch is told apart by its iteration count (`branch_iterations`).
     fn minimize(&mut self, from: &[f64], settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
+        self.minimize_with(from, &SolveSettings { tangent: Tangent::Displacement, ..*settings })
+    }
+
+    /// One Newton solve at the current load with the settings' own tangent.
+    fn minimize_with(&mut self, from: &[f64], settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
         if self.workspace.is_none() {
             self.workspace = Some(newton::Workspace::new(&self.ridge.model)?);
         }
         let workspace = self.workspace.as_mut().expect("just created");
-        let settings = SolveSettings { tangent: Tangent::Displacement, ..*settings };
-        newton::minimize_in(workspace, &self.ridge.model, from, &settings, &Default::default())
+        newton::minimize_in(workspace, &self.ridge.model, from, settings, &Default::default())
     }
 
     fn observe(&mut self, load: f64, m: Minimized) -> Result<LoadStep, LoadError> {
@@ -567,7 +645,7 @@ impl LoadRun<'_> {
             let (x_lo, x_hi) = (coordinate(lo.load), coordinate(hi.load));
             let x = x_lo - f_lo * (x_hi - x_lo) / (f_hi - f_lo);
             let load = if logarithmic { x.exp() } else { x };
-            let mut step = match self.continue_branch(load, &lo.q)? {
+            let mut step = match self.continue_branch(load, &lo)? {
                 Continued::Equilibrium(s) => s,
                 Continued::Departed(_) => self.equilibrium(load, &lo.q)?,
             };
@@ -722,7 +800,7 @@ impl LoadRun<'_> {
                         return Ok(LoadPath { rest: cp.rest, steps: cp.steps, threshold: None, buckled: None });
                     }
                     let t = std::time::Instant::now();
-                    let continued = self.continue_branch(load, &last.q)?;
+                    let continued = self.continue_branch(load, &last)?;
                     let seconds = t.elapsed().as_secs_f64();
                     match continued {
                         // Past the threshold: the state reached on the way.
@@ -767,7 +845,7 @@ impl LoadRun<'_> {
                         // Geometric midpoint (arithmetic while the lower end is the unloaded rest state).
                         let mid_load = if lo.load > 0.0 { (lo.load * hi_load).sqrt() } else { 0.5 * hi_load };
                         let t = std::time::Instant::now();
-                        let continued = self.continue_branch(mid_load, &lo.q)?;
+                        let continued = self.continue_branch(mid_load, &lo)?;
                         let seconds = t.elapsed().as_secs_f64();
                         cp.phase = match continued {
                             Continued::Departed(q) => {
@@ -796,10 +874,11 @@ impl LoadRun<'_> {
                         Beyond::Step(s) => s,
                         Beyond::Departed(q) => {
                             // The snap is a long descent to a far state, longer on finer meshes
-                            // (1.25e-4, 75k nodes: |g| = 472 after 500 iterations): it gets
-                            // SNAP_ITERATION_FACTOR times the solve's iterations.
+                            // (1.25e-4, 75k nodes, displacement tangent: |g| = 472 after 500
+                            // iterations): it gets SNAP_ITERATION_FACTOR times the solve's
+                            // iterations, and the mixed tangent (`snap`).
                             let budget = self.solve.max_iterations.saturating_mul(SNAP_ITERATION_FACTOR);
-                            let s = self.equilibrium_within(hi_load, &q, budget)?;
+                            let s = self.snap(hi_load, &q, budget)?;
                             self.timings.snap_iterations += s.iterations;
                             s
                         }

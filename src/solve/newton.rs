@@ -351,6 +351,27 @@ impl Workspace {
         Ok(Workspace { ldlt, hessian: vec![0.0; model.pattern().nnz()], factored_at: None })
     }
 
+    /// Solve H(q) x = `rhs` in place, H(q) the exact Hessian at q, when it is positive definite
+    /// (false, `rhs` spoilt, when it is not): with the factorisation the last solve left when q is
+    /// the minimum it certified, otherwise with H(q) assembled and factorised here, and then kept
+    /// for q (the model's load must be the one q was certified at). Load paths predict their
+    /// next equilibrium with it (`load::LoadRun`).
+    pub fn solve_exact_at(&mut self, model: &Model, q: &[f64], rhs: &mut [f64], par: faer::Par) -> Result<bool, MinimizeError> {
+        if self.factored_at.as_deref() != Some(q) {
+            self.factored_at = None;
+            let mut g = vec![0.0; q.len()];
+            model.energy_gradient_hessian(q, &mut g, &mut self.hessian, HessianKind::Exact);
+            let a = model.pattern().matrix_ref(&self.hessian);
+            match self.ldlt.factorize(a, 0.0, par) {
+                Ok(i) if i.negative == 0 && i.zero == 0 => self.factored_at = Some(q.to_vec()),
+                Ok(_) | Err(LdltError::Breakdown(_)) => return Ok(false),
+                Err(err) => return Err(MinimizeError::Linear(err.to_string())),
+            }
+        }
+        self.ldlt.solve_in_place(rhs, par);
+        Ok(true)
+    }
+
     /// Lowest eigenvalue of the exact Hessian at q, as [`lowest_eigenvalue_with`]; when q is the
     /// minimum the last solve certified, its factorisation (the same matrix, factorised the same
     /// way) is reused instead of assembling and factorising again.
