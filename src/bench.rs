@@ -202,6 +202,25 @@ pub struct FactorTiming {
     pub amd: OrderingTiming,
     /// METIS's nested dissection of the node graph (Newton's order).
     pub nested_dissection: OrderingTiming,
+    /// The machine's measured dense peak on these threads, Gflop/s: faer's dense product
+    /// C ← C + AB at n = [`DENSE_PEAK_SIZE`] (best of the repeats, at least three), the rate
+    /// the factorisation's dense kernels could reach at most.
+    pub dense_peak_gflops: f64,
+}
+
+/// Order of the dense product that measures the machine's peak (2n³ = 7.2 Gflop).
+pub const DENSE_PEAK_SIZE: usize = 1536;
+
+/// The dense peak of [`FactorTiming::dense_peak_gflops`] on `par`.
+fn dense_peak_gflops(par: faer::Par, repeat: usize) -> f64 {
+    let n = DENSE_PEAK_SIZE;
+    let a = faer::Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 * 0.1 - 0.5);
+    let b = faer::Mat::<f64>::from_fn(n, n, |i, j| ((i * 5 + j * 2) % 13) as f64 * 0.1 - 0.6);
+    let mut c = faer::Mat::<f64>::zeros(n, n);
+    let seconds = best(repeat.max(3), || {
+        faer::linalg::matmul::matmul(c.as_mut(), faer::Accum::Add, a.as_ref(), b.as_ref(), 1.0, par);
+    });
+    2.0 * (n as f64).powi(3) / seconds / 1e9
 }
 
 /// The result of [`factor`].
@@ -487,6 +506,7 @@ pub fn factor(config: &RidgeConfig, threads: &[usize], repeat: usize) -> Result<
             }
             Ok(())
         })??;
+        let peak = pooled(n_threads, || dense_peak_gflops(par, repeat))?;
         let [aa, an] = t_analyse.map(median);
         let [fa, fnd] = t_factor.map(median);
         let [ra, rnd] = t_refactor.map(median);
@@ -500,6 +520,7 @@ pub fn factor(config: &RidgeConfig, threads: &[usize], repeat: usize) -> Result<
                 factor_nnz: fill[1],
                 factor_flops: flops[1],
             },
+            dense_peak_gflops: peak,
         });
     }
     Ok(FactorBench {

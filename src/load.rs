@@ -690,7 +690,14 @@ impl LoadRun<'_> {
     fn rest(&mut self, q_start: &[f64]) -> Result<(LoadStep, f64), LoadError> {
         let start = self.start(q_start);
         let t = std::time::Instant::now();
-        let mut rest = self.equilibrium(0.0, &start)?;
+        // A relaxation from a guess, not a step along the branch: the mixed tangent, as `relax`
+        // takes (docs/model.md §5; λ = 1.77e-5 on the resolved ridge, n = 8: displacement 85
+        // iterations, 226 s).
+        self.set_load(0.0);
+        self.solves += 1;
+        let settings = SolveSettings { tangent: Tangent::Mixed, ..self.solve };
+        let m = self.minimize_with(&start, &settings).map_err(|error| LoadError::Minimize { load: 0.0, error })?;
+        let mut rest = self.observe(0.0, m)?;
         self.timings.rest_seconds += t.elapsed().as_secs_f64();
         let d0 = vertex_distance(self.ridge, &rest.q);
         rest.delta = 0.0;
@@ -933,6 +940,67 @@ impl Checkpoint {
     /// The path is complete (the last checkpoint of a run): resuming returns it at once.
     pub fn done(&self) -> bool {
         matches!(self.phase, Phase::Done { .. })
+    }
+
+    /// Check that this checkpoint can be the state of a load path on a model of `n_dofs`
+    /// reduced coordinates (issue 32 item 4): every state of that length and finite, d₀ > 0,
+    /// loads finite, positive and ascending, the phase's load and growth in range. The message
+    /// names the field.
+    pub fn validate(&self, n_dofs: usize) -> Result<(), String> {
+        let state = |what: &str, q: &[f64]| -> Result<(), String> {
+            if q.len() != n_dofs {
+                return Err(format!("{what}: a state of {} values, the ridge has {n_dofs} coordinates", q.len()));
+            }
+            if q.iter().any(|x| !x.is_finite()) {
+                return Err(format!("{what}: a state with a non-finite value"));
+            }
+            Ok(())
+        };
+        state("rest", &self.rest.q)?;
+        if self.rest.load != 0.0 {
+            return Err(format!("rest.load: got {}, the resting state has no load", self.rest.load));
+        }
+        if !(self.d0.is_finite() && self.d0 > 0.0) {
+            return Err(format!("d0: got {}, the vertex distance at rest is positive", self.d0));
+        }
+        let mut last = 0.0;
+        for (i, step) in self.steps.iter().enumerate() {
+            state(&format!("steps[{i}]"), &step.q)?;
+            if !(step.load.is_finite() && step.load > 0.0 && step.load >= last) {
+                return Err(format!("steps[{i}].load: got {}, loads are positive and ascending (previous {last})", step.load));
+            }
+            if !step.delta.is_finite() {
+                return Err(format!("steps[{i}].delta: got {}", step.delta));
+            }
+            last = step.load;
+        }
+        let growth_ok = |g: f64| g.is_finite() && g > 1.0;
+        match &self.phase {
+            Phase::Stepping { load, growth } => {
+                if !(load.is_finite() && *load > 0.0 && growth_ok(*growth)) {
+                    return Err(format!("phase.stepping: load {load}, growth {growth} (allowed: load > 0, growth > 1)"));
+                }
+            }
+            Phase::Bisecting { growth, hi_load, hi } => {
+                if !(hi_load.is_finite() && *hi_load > last && growth_ok(*growth)) {
+                    return Err(format!("phase.bisecting: hi_load {hi_load} (above the last load {last}), growth {growth}"));
+                }
+                match hi {
+                    Beyond::Step(s) => state("phase.bisecting.hi", &s.q)?,
+                    Beyond::Departed(q) => state("phase.bisecting.hi", q)?,
+                }
+            }
+            Phase::Done { threshold, buckled } => {
+                for (name, index) in [("threshold", threshold), ("buckled", buckled)] {
+                    if let Some(i) = index
+                        && *i >= self.steps.len()
+                    {
+                        return Err(format!("phase.done.{name}: step {i} of {}", self.steps.len()));
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Where the loop stands: `stepping`, `bisecting` or `done`.

@@ -231,3 +231,80 @@ fn every_bad_input_exits_2_with_one_line_and_writes_nothing() {
     eprintln!("{} bad inputs checked ({n_files} bad files)", cases.len());
     let _ = std::fs::remove_dir_all(&files);
 }
+
+/// Run ridgesim with a deadline: a reader that blocks (a FIFO) fails the test instead of hanging it.
+fn ridgesim_within(args: &[&str], seconds: u64) -> std::process::Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ridgesim"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed() > std::time::Duration::from_secs(seconds) {
+            child.kill().unwrap();
+            panic!("{args:?} did not finish within {seconds} s (a reader blocked)");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Every text reader is bounded (issue 32 item 1): a plan, a checkpoint or a store index that is
+/// a FIFO, /dev/zero (directly or through a symlink) or a directory is refused from its metadata
+/// — exit 2 within seconds, one line naming the option, nothing written; a plan of two
+/// 10³-value ranges (10⁶ cases) is refused with its count before anything is written.
+#[test]
+fn special_files_and_case_bombs_are_refused_before_reading() {
+    let dir = tmp("special");
+    std::fs::create_dir_all(&dir).unwrap();
+    let fifo = dir.join("fifo");
+    let have_fifo = Command::new("mkfifo").arg(&fifo).status().map(|s| s.success()).unwrap_or(false);
+    let zero_link = dir.join("zero.toml");
+    std::os::unix::fs::symlink("/dev/zero", &zero_link).unwrap();
+    let mut specials = vec![PathBuf::from("/dev/zero"), zero_link, dir.clone()];
+    if have_fifo {
+        specials.push(fifo);
+    }
+    for special in &specials {
+        let s = special.to_str().unwrap();
+        let out = dir.join("out");
+        let r = ridgesim_within(&["sweep", s, "--out", out.to_str().unwrap()], 20);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "sweep {s}: {err}");
+        assert!(err.contains("plan") && err.trim().lines().count() == 1 && !out.exists(), "sweep {s}: {err}");
+
+        // A checkpoint and a store index that are not regular files.
+        for (file, args) in [
+            ("checkpoint.json", vec!["buckle", "--lambda", "1e-2", "--resolution", "1", "--resume", "--out"]),
+            ("study.json", vec!["collect"]),
+        ] {
+            let store = dir.join(format!("store-{file}"));
+            std::fs::create_dir_all(&store).unwrap();
+            let target = store.join(file);
+            let _ = std::fs::remove_file(&target);
+            std::os::unix::fs::symlink(special, &target).unwrap();
+            let mut a = args.clone();
+            a.push(store.to_str().unwrap());
+            a.push("--quiet");
+            let r = ridgesim_within(&a, 20);
+            let err = String::from_utf8_lossy(&r.stderr);
+            assert_eq!(r.status.code(), Some(2), "{a:?} with {file} → {s}: {err}");
+            assert!(err.contains("regular file") && err.trim().lines().count() == 1, "{a:?}: {err}");
+            assert_eq!(std::fs::read_dir(&store).unwrap().count(), 1, "{a:?}: nothing written beside {file}");
+        }
+    }
+    let bomb = dir.join("bomb.toml");
+    std::fs::write(
+        &bomb,
+        "[axes]\nlambda = { from = 1e-4, to = 1e-2, count = 1000 }\ndihedral_deg = { from = 60, to = 170, count = 1000 }\n[protocol]\nkind = \"relax\"\n",
+    )
+    .unwrap();
+    let out = dir.join("bomb-out");
+    let r = ridgesim_within(&["sweep", bomb.to_str().unwrap(), "--out", out.to_str().unwrap()], 20);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("1000000 cases") && err.contains("plan") && !out.exists(), "{err}");
+    let _ = std::fs::remove_dir_all(dir);
+}

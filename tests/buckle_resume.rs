@@ -28,7 +28,7 @@ fn run(out: &Path, extra: &[&str]) -> Output {
 fn progress(out: &Path) -> Option<(usize, String)> {
     let text = std::fs::read_to_string(out.join("checkpoint.json")).ok()?;
     let j: serde_json::Value = serde_json::from_str(&text).ok()?;
-    let cp = &j["checkpoint"];
+    let cp = &j["stored"]["checkpoint"];
     let phase = cp["phase"].as_object()?.keys().next()?.clone();
     Some((cp["steps"].as_array()?.len(), phase))
 }
@@ -117,6 +117,36 @@ fn a_killed_load_path_resumes_to_the_uninterrupted_result() {
     assert!(!out.join("checkpoint.json").exists());
     assert_eq!(summary(&out), summary(&whole), "summary.json differs from the uninterrupted run's");
     assert_eq!(path_rows(&out), path_rows(&whole), "path.csv differs from the uninterrupted run's");
+
+    // A checkpoint is sealed by the SHA-256 of its body and checked (issue 32 item 4): an edit
+    // is refused, and so is a consistently re-sealed one that cannot be a path's state (d₀ = 0,
+    // a state of the wrong length) — exit 2 naming the field, nothing written, no panic.
+    let text = std::fs::read_to_string(other.join("checkpoint.json")).unwrap();
+    let body = text.strip_prefix("{\"sha256\":\"").unwrap()[64..].strip_prefix("\",\"stored\":").unwrap().strip_suffix('}').unwrap();
+    let seal = |body: &str| {
+        use sha2::Digest;
+        let d: String = sha2::Sha256::digest(body.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
+        format!("{{\"sha256\":\"{d}\",\"stored\":{body}}}")
+    };
+    let mut stored: serde_json::Value = serde_json::from_str(body).unwrap();
+    let d0 = stored["checkpoint"]["d0"].clone();
+    stored["checkpoint"]["d0"] = serde_json::json!(0.0);
+    let zero_d0 = seal(&serde_json::to_string(&stored).unwrap());
+    stored["checkpoint"]["d0"] = d0;
+    stored["checkpoint"]["steps"][0][1].as_array_mut().unwrap().pop();
+    let short_state = seal(&serde_json::to_string(&stored).unwrap());
+    let edited = text.replacen("\"d0\":", "\"d0\":1", 1);
+    for (case, content, needle) in [("edited", edited, "SHA-256"), ("d0 = 0", zero_d0, "d0"), ("short state", short_state, "steps[0]")] {
+        let t = dir(&format!("tampered-{}", case.replace(' ', "_")));
+        std::fs::create_dir_all(&t).unwrap();
+        std::fs::write(t.join("checkpoint.json"), content).unwrap();
+        let r = run(&t, &["--resume"]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{case}: {err}");
+        assert!(err.contains("resume") && err.contains(needle) && !err.contains("panicked"), "{case}: {err}");
+        assert_eq!(std::fs::read_dir(&t).unwrap().count(), 1, "{case}: nothing written");
+        let _ = std::fs::remove_dir_all(t);
+    }
     for d in [whole, out, other] {
         let _ = std::fs::remove_dir_all(d);
     }

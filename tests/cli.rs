@@ -33,6 +33,23 @@ fn bad_options_exit_2_with_a_one_line_error_naming_the_option() {
 }
 
 #[test]
+fn mesh_without_out_prints_the_summary_and_writes_nothing() {
+    let here = tmp("mesh-no-out");
+    std::fs::create_dir_all(&here).unwrap();
+    let r = std::process::Command::new(env!("CARGO_BIN_EXE_ridgesim"))
+        .args(["mesh", "--lambda", "5.6e-4", "--ridge-cells", "8", "--json"])
+        .current_dir(&here)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert!(j["cells_per_wavelength"].as_f64().unwrap() >= 8.0, "{j}");
+    assert_eq!(j["nodes"].as_u64(), Some(15186), "the resolved ridge at 5.6e-4, n = 8 (README's table)");
+    assert!(j["mesh_file"].is_null());
+    assert_eq!(std::fs::read_dir(&here).unwrap().count(), 0, "nothing written without --out");
+}
+
+#[test]
 fn mesh_then_energy_round_trip() {
     let out = tmp("mesh");
     let r = ridgesim(&["mesh", "--lambda", "1e-2", "--resolution", "1", "--out", out.to_str().unwrap(), "--json"]);

@@ -138,3 +138,27 @@ fn theory_gives_the_classical_cylinder_numbers() {
     assert!((j["classical_strain"].as_f64().unwrap() - 0.01).abs() < 1e-14);
     assert!((j["ridge"]["shortest_wavelength"].as_f64().unwrap() - 2.0 * std::f64::consts::PI * 1e-2).abs() < 1e-12);
 }
+
+/// Output that cannot be written is an I/O failure, not a panic (issue 32 item 5): a full
+/// stdout exits 3 with one line naming the write; a closed pipe, whose reader wanted no more
+/// (`ridgesim theory | head -c 1`), exits 0.
+#[test]
+fn a_full_or_closed_stdout_is_an_io_failure_not_a_panic() {
+    use std::process::{Command, Stdio};
+    let bin = env!("CARGO_BIN_EXE_ridgesim");
+    for args in [vec!["theory", "--lambda", "1e-3"], vec!["config", "--print", "relax"], vec!["mesh", "--resolution", "1", "--json"]] {
+        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let r = Command::new(bin).args(&args).stdout(full).output().unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(3), "{args:?} into /dev/full: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains("writing the output") && !err.contains("panicked"), "{args:?}: {err}");
+
+        let mut child = Command::new(bin).args(&args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+        drop(child.stdout.take());
+        let r = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(0), "{args:?} into a closed pipe: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}

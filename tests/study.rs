@@ -276,7 +276,28 @@ fn slurm_prints_a_job_array() {
     assert!(dir.join("plan.toml").exists() && dir.join("study.json").exists() && dir.join("logs").is_dir());
     assert_eq!(sweep(&[SMOKE, "--out", dir.to_str().unwrap(), "--slurm", "--shard", "0/2"]).status.code(), Some(2));
     assert_eq!(sweep(&[SMOKE, "--out", dir.to_str().unwrap(), "--partition", "p"]).status.code(), Some(2));
-    let _ = std::fs::remove_dir_all(dir);
+    let _ = std::fs::remove_dir_all(&dir);
+
+    // No injection (issue 32 item 3): a newline in --out or in the plan's name would put a line
+    // of its own into the script (a command; the injected one below once ran). Exit 2 naming
+    // the option, nothing written; a blank in --out cannot go into #SBATCH --output either.
+    let injected = tmp("slurm-inject").join("x\ntouch /tmp/ridgesim-injected");
+    for (out, field) in [(injected.clone(), "out"), (tmp("slurm blank"), "out")] {
+        let r = sweep(&[SMOKE, "--out", out.to_str().unwrap(), "--slurm"]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{err}");
+        assert!(err.contains(field) && err.trim().lines().count() == 1, "{err}");
+        assert!(r.stdout.is_empty() && !out.exists(), "nothing printed or written");
+    }
+    let plans = tmp("slurm-plan");
+    std::fs::create_dir_all(&plans).unwrap();
+    let named = plans.join("p\nrm -rf ~.toml");
+    std::fs::copy(SMOKE, &named).unwrap();
+    let r = sweep(&[named.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--slurm"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("plan") && r.stdout.is_empty() && !dir.exists(), "{err}");
+    let _ = std::fs::remove_dir_all(plans);
 }
 
 /// The buckle and modes protocols write what `ridgesim buckle` and `modes` write, and their

@@ -216,11 +216,12 @@ fn print_factor(r: &FactorBench) {
         "ridgesim {} bench --factor: λ = {:e}, resolution {}: {} nodes, {} dofs, Hessian nnz {} (median of {})",
         r.ridgesim_version, r.config.lambda, r.config.resolution, r.nodes, r.dofs, r.hessian_nnz, r.repeat
     );
-    println!("  threads   ordering            analyse      factorise    again        nnz(L)      Gflop   Gflop/s (again)");
+    println!("  threads   ordering            analyse      factorise    again        nnz(L)      Gflop   Gflop/s (again)   of dense peak");
     for t in &r.timings {
         for (name, o) in [("AMD", &t.amd), ("nested dissection", &t.nested_dissection)] {
+            let rate = o.factor_flops / 1e9 / o.refactor_s;
             println!(
-                "  {:>7}   {:<18}  {:>8.3} s   {:>8.3} s   {:>8.3} s   {:<10}  {:>6.1}   {:>6.1}",
+                "  {:>7}   {:<18}  {:>8.3} s   {:>8.3} s   {:>8.3} s   {:<10}  {:>6.1}   {:>6.1}            {:>5.1}%",
                 t.threads,
                 name,
                 o.analyse_s,
@@ -228,9 +229,16 @@ fn print_factor(r: &FactorBench) {
                 o.refactor_s,
                 o.factor_nnz,
                 o.factor_flops / 1e9,
-                o.factor_flops / 1e9 / o.refactor_s
+                rate,
+                100.0 * rate / t.dense_peak_gflops
             );
         }
+        println!(
+            "  {:>7}   dense peak: {:.1} Gflop/s (faer's dense product at n = {})",
+            t.threads,
+            t.dense_peak_gflops,
+            crate::bench::DENSE_PEAK_SIZE
+        );
     }
 }
 

@@ -153,7 +153,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         "start_state": state_hash(&start),
     });
     let checkpoint_path = a.out.join(CHECKPOINT);
-    let resume = if a.resume { read_checkpoint(&checkpoint_path, &configuration)? } else { None };
+    let resume = if a.resume { read_checkpoint(&checkpoint_path, &configuration, ridge.model.n_dofs())? } else { None };
     match &resume {
         Some(cp) if !a.quiet => {
             eprintln!("ridgesim buckle: resuming from {} ({} load steps, {})", checkpoint_path.display(), cp.steps(), cp.phase())
@@ -166,7 +166,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         let stored = StoredRef { ridgesim_version: crate::VERSION, configuration: &configuration, checkpoint: cp };
         let written = serde_json::to_string(&stored)
             .map_err(|e| e.to_string())
-            .and_then(|text| crate::io::write_atomic(&checkpoint_path, text.as_bytes()).map_err(|e| e.to_string()));
+            .and_then(|body| crate::io::write_atomic(&checkpoint_path, sealed(&body).as_bytes()).map_err(|e| e.to_string()));
         if let Err(e) = written
             && !std::mem::replace(&mut warned, true)
         {
@@ -229,6 +229,28 @@ struct Stored {
     checkpoint: Checkpoint,
 }
 
+/// The checkpoint file's text: `{"sha256": DIGEST, "stored": BODY}`, DIGEST the SHA-256 of
+/// BODY's bytes (issue 32 item 4: any edit is refused on `--resume`).
+fn sealed(body: &str) -> String {
+    format!("{SEAL_HEAD}{}\",\"stored\":{body}}}", sha256_hex(body))
+}
+
+/// The start of a sealed checkpoint, up to its digest.
+const SEAL_HEAD: &str = "{\"sha256\":\"";
+
+fn sha256_hex(text: &str) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The body of a sealed checkpoint whose digest matches it; None for anything else.
+fn unsealed(text: &str) -> Option<&str> {
+    let rest = text.strip_prefix(SEAL_HEAD)?;
+    let (digest, rest) = (rest.get(..64)?, rest.get(64..)?);
+    let body = rest.strip_prefix("\",\"stored\":")?.strip_suffix('}')?;
+    (sha256_hex(body) == digest).then_some(body)
+}
+
 /// FNV-1a over the bits of the start state (it is the start of `--from` and of a shell).
 fn state_hash(q: &[f64]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -253,15 +275,28 @@ fn first_difference(path: &str, there: &serde_json::Value, here: &serde_json::Va
     }
 }
 
+/// Largest checkpoint read by `--resume`: every state of the path so far, as JSON (≈ 60 MB at
+/// 4·10⁴ nodes and 30 states; the cap leaves room for 10⁶ nodes).
+const MAX_CHECKPOINT_BYTES: u64 = 16 << 30;
+
 /// The checkpoint at `path` for `--resume`: None when there is none; an input error (exit 2)
 /// naming the first field of the configuration that differs from this run's.
-fn read_checkpoint(path: &std::path::Path, configuration: &serde_json::Value) -> Result<Option<Checkpoint>, CliError> {
-    let text = match std::fs::read_to_string(path) {
+fn read_checkpoint(path: &std::path::Path, configuration: &serde_json::Value, n_dofs: usize) -> Result<Option<Checkpoint>, CliError> {
+    let text = match crate::io::read_text_capped(path, MAX_CHECKPOINT_BYTES) {
         Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(crate::Error::io(path, e)),
+        Err(crate::io::CappedReadError::NotFound(_)) => return Ok(None),
+        Err(e) => return Err(e.into_error(path, "resume")),
     };
-    let stored: Stored = serde_json::from_str(&text).map_err(|e| {
+    let body = unsealed(&text).ok_or_else(|| {
+        input(
+            "resume",
+            format!(
+                "{} is not a checkpoint this version wrote, or was changed since (its SHA-256 does not match); remove it or run without --resume",
+                path.display()
+            ),
+        )
+    })?;
+    let stored: Stored = serde_json::from_str(body).map_err(|e| {
         input("resume", format!("{} is not a ridgesim buckle checkpoint ({e}); remove it or run without --resume", path.display()))
     })?;
     if let Some((field, there, here)) = first_difference("", &stored.configuration, configuration) {
@@ -274,6 +309,7 @@ fn read_checkpoint(path: &std::path::Path, configuration: &serde_json::Value) ->
             ),
         ));
     }
+    stored.checkpoint.validate(n_dofs).map_err(|e| input("resume", format!("{}: {e}; remove it or run without --resume", path.display())))?;
     Ok(Some(stored.checkpoint))
 }
 

@@ -14,9 +14,10 @@ pub struct MeshArgs {
     pub ridge: RidgeArgs,
     #[command(flatten)]
     pub output: super::OutputArgs,
-    /// Output directory (created if missing); the mesh is written as DIR/mesh.vtu.
+    /// Output directory (created if missing); the mesh is written as DIR/mesh.vtu. Without it
+    /// nothing is written: the summary only.
     #[arg(long)]
-    pub out: PathBuf,
+    pub out: Option<PathBuf>,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -45,14 +46,18 @@ struct MeshSummary {
     midpoint_node: bool,
     worst_neighbour_ratio: f64,
     worst_fit_condition: f64,
-    mesh_file: &'static str,
+    /// The file written in the output directory; None without `--out`.
+    mesh_file: Option<&'static str>,
 }
 
-/// Build the ridge's mesh, write DIR/mesh.vtu in the sharp-fold start, print the summary.
+/// Build the ridge's mesh, write DIR/mesh.vtu in the sharp-fold start (with `--out`), print the
+/// summary.
 pub fn run(a: MeshArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
+    if let Some(out) = &a.out {
+        super::prepare_output_dir(out)?;
+    }
     let ridge = config.build()?;
-    super::prepare_output_dir(&a.out)?;
     let (sheet, mesh) = (&ridge.model.sheet(), &ridge.mesh);
     let q = mesh.mesh.quality();
     let h = crate::mesh::thickness(config.lambda, config.nu);
@@ -77,12 +82,17 @@ pub fn run(a: MeshArgs) -> Result<(), CliError> {
         midpoint_node: mesh.has_midpoint_node(),
         worst_neighbour_ratio: q.worst_neighbour_ratio,
         worst_fit_condition: sheet.worst_fit_condition(),
-        mesh_file: "mesh.vtu",
+        mesh_file: a.out.as_ref().map(|_| "mesh.vtu"),
     };
-    let path = a.out.join(s.mesh_file);
-    let mut set = super::begin(&a.out)?;
-    a.output.write_vtu(&mut set, s.mesh_file, &sheet_vtu(sheet, &sheet.x0, &s))?;
-    super::commit(set)?;
+    let path = match &a.out {
+        Some(out) => {
+            let mut set = super::begin(out)?;
+            a.output.write_vtu(&mut set, "mesh.vtu", &sheet_vtu(sheet, &sheet.x0, &s))?;
+            super::commit(set)?;
+            Some(out.join("mesh.vtu"))
+        }
+        None => None,
+    };
     if a.json {
         print_json(&serde_json::to_value(&s).unwrap_or_default());
         return Ok(());
@@ -109,6 +119,8 @@ pub fn run(a: MeshArgs) -> Result<(), CliError> {
         if s.midpoint_node { "; the midpoint is a node" } else { "" }
     );
     println!("  worst neighbour size ratio {:.3}   worst bending-fit condition {:.1}", q.worst_neighbour_ratio, s.worst_fit_condition);
-    println!("  wrote {}", path.display());
+    if let Some(path) = path {
+        println!("  wrote {}", path.display());
+    }
     Ok(())
 }

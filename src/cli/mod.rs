@@ -91,8 +91,34 @@ pub fn exit_code(e: &crate::Error) -> u8 {
     e.class().exit_code()
 }
 
+/// What the process does on a panic (issue 32 item 5): a failed write to stdout or stderr — the
+/// standard library's print macros panic on one — is an I/O failure, exit 3, or 0 for a closed
+/// pipe (`ridgesim theory | head`), whose reader wanted no more; any other panic is one line
+/// naming it as a bug, exit 1. Nothing is rolled back: results are only ever committed whole
+/// (`io::commit`), so the output directory holds the old or the new complete result.
+fn install_panic_hook() {
+    std::panic::set_hook(Box::new(|info| {
+        let payload = info.payload();
+        let message = payload.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| payload.downcast_ref::<String>().cloned());
+        let message = message.unwrap_or_else(|| "(no message)".to_string());
+        if message.starts_with("failed printing to std") {
+            if message.contains("Broken pipe") || message.contains("os error 32") {
+                std::process::exit(0);
+            }
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "error: writing the output: {message}");
+            std::process::exit(3);
+        }
+        let place = info.location().map_or(String::new(), |l| format!(" at {}:{}", l.file(), l.line()));
+        use std::io::Write;
+        let _ = writeln!(std::io::stderr(), "error: internal error (a bug in ridgesim; please report it): {}{place}", message.replace('\n', " "));
+        std::process::exit(1);
+    }));
+}
+
 /// Parse the command line, run the command, turn its error into the exit code.
 pub fn main() -> ExitCode {
+    install_panic_hook();
     let args = match config_file::expand(std::env::args_os().collect()) {
         Ok(a) => a,
         Err(e) => {

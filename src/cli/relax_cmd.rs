@@ -238,11 +238,11 @@ fn run_sweep(a: &RelaxArgs, base: crate::config::RidgeConfig, relaxation: Relaxa
 /// The earlier study in OUT/sweep.json: none when there is no file; a file that cannot be
 /// parsed is an error (never silently dropped).
 fn read_earlier(path: &std::path::Path) -> Result<Option<SweepSummary>, CliError> {
-    match std::fs::read_to_string(path) {
+    match crate::io::read_text_capped(path, 1 << 28) {
         Ok(text) => serde_json::from_str(&text)
             .map(Some)
             .map_err(|e| input("resume", format!("{} is not a sweep summary ({e}); remove it or drop --resume", path.display()))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(crate::Error::io(path, e)),
+        Err(crate::io::CappedReadError::NotFound(_)) => Ok(None),
+        Err(e) => Err(e.into_error(path, "resume")),
     }
 }

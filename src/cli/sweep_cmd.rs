@@ -43,8 +43,8 @@ pub struct SweepArgs {
 }
 
 pub fn run(a: SweepArgs) -> Result<(), CliError> {
-    let text = std::fs::read_to_string(&a.plan).map_err(|e| crate::Error::io(&a.plan, e))?;
     let plan = Plan::read(&a.plan)?;
+    let text = crate::io::read_text_capped(&a.plan, crate::study::plan::MAX_PLAN_BYTES).map_err(|e| e.into_error(&a.plan, "plan"))?;
     let n_cases = plan.cases()?.len();
     requires(!a.slurm && a.partition.is_some(), "partition", "--slurm")?;
     requires(!a.slurm && a.time.is_some(), "time", "--slurm")?;
@@ -167,6 +167,22 @@ fn absolute(p: &Path) -> Result<PathBuf, CliError> {
     std::path::absolute(p).map_err(|e| crate::Error::io(p, e))
 }
 
+/// A path that goes into the job script: no control characters (a newline would start a line
+/// of its own, a command for bash or a directive for sbatch); where it goes into an `#SBATCH`
+/// directive (`spaces` false), which sbatch splits at blanks, no whitespace or quotes either.
+fn script_safe(field: &str, path: &str, spaces: bool) -> Result<(), CliError> {
+    if let Some(c) = path.chars().find(|c| c.is_control() || (!spaces && (c.is_whitespace() || "\"'".contains(*c)))) {
+        return Err(input(
+            field,
+            format!(
+                "the path holds {c:?}, which cannot go into a SLURM job script ({}); rename it",
+                if spaces { "no control characters" } else { "no control characters, blanks or quotes in #SBATCH --output" }
+            ),
+        ));
+    }
+    Ok(())
+}
+
 fn slurm(a: &SweepArgs, plan: &Plan, text: &str, n_cases: usize) -> Result<(), CliError> {
     if let Some(p) = &a.partition
         && (p.is_empty() || !p.chars().all(|c| c.is_ascii_alphanumeric() || "_-.,".contains(c)))
@@ -180,6 +196,9 @@ fn slurm(a: &SweepArgs, plan: &Plan, text: &str, n_cases: usize) -> Result<(), C
     }
     let tasks = a.tasks.map_or(n_cases, |t| (t as usize).min(n_cases));
     let cpus = a.cpus.unwrap_or(1);
+    // The job script is code: nothing written into it may end a line (issue 32 item 3).
+    script_safe("plan", &a.plan.display().to_string(), true)?;
+    script_safe("out", &absolute(&a.out)?.display().to_string(), false)?;
     super::check_output_dir(&a.out)?;
     let dir = absolute(&a.out)?;
     let store = Store::new(&dir);

@@ -16,6 +16,51 @@ use std::fs::{self, File};
 use std::io::{self, Write};
 use std::path::Path;
 
+/// Why [`read_text_capped`] gave no text.
+#[derive(Debug)]
+pub enum CappedReadError {
+    /// There is no such file.
+    NotFound(io::Error),
+    /// Not a regular file (a directory, FIFO, socket or device — refused before it is opened,
+    /// so a FIFO cannot block and /dev/zero cannot fill memory), larger than the cap, or not
+    /// UTF-8: bad input.
+    Refused(String),
+    /// The file system failed.
+    Io(io::Error),
+}
+
+impl CappedReadError {
+    /// The crate's error for a read of `path` given as the option `field`: bad input (exit 2)
+    /// naming it, or an I/O failure (exit 3) naming the file.
+    pub fn into_error(self, path: &Path, field: &str) -> crate::Error {
+        match self {
+            CappedReadError::NotFound(e) | CappedReadError::Io(e) => crate::Error::io(path, e),
+            CappedReadError::Refused(why) => crate::error::InputError::new(field, format!("{}: {why}", path.display())).into(),
+        }
+    }
+}
+
+/// Read a text file of at most `max_bytes` (issue 32 item 1: every reader bounded): a path
+/// that is not a regular file is refused from its metadata, before it is opened; a file larger
+/// than the cap is refused before it is read, and one that grows past it while being read is
+/// refused too.
+pub fn read_text_capped(path: &Path, max_bytes: u64) -> Result<String, CappedReadError> {
+    let meta = fs::metadata(path).map_err(|e| if e.kind() == io::ErrorKind::NotFound { CappedReadError::NotFound(e) } else { CappedReadError::Io(e) })?;
+    if !meta.is_file() {
+        return Err(CappedReadError::Refused("not a regular file (a directory, FIFO or device is not read)".into()));
+    }
+    if meta.len() > max_bytes {
+        return Err(CappedReadError::Refused(format!("{} bytes, larger than the {max_bytes} bytes accepted here", meta.len())));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    let file = File::open(path).map_err(CappedReadError::Io)?;
+    io::Read::read_to_end(&mut io::Read::take(file, max_bytes + 1), &mut bytes).map_err(CappedReadError::Io)?;
+    if bytes.len() as u64 > max_bytes {
+        return Err(CappedReadError::Refused(format!("grew past the {max_bytes} bytes accepted here while being read")));
+    }
+    String::from_utf8(bytes).map_err(|_| CappedReadError::Refused("not UTF-8 text".into()))
+}
+
 /// Write a typed result as pretty JSON, atomically ([`write_atomic`]); a failure names the file.
 pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), crate::Error> {
     let text = serde_json::to_string_pretty(value).map_err(|e| crate::Error::Failed(format!("{}: {e}", path.display())))?;

@@ -174,9 +174,9 @@ impl Csv {
         Ok(Csv { columns, rows })
     }
 
-    /// Read and parse a CSV file.
+    /// Read and parse a CSV file (a regular file of at most 1 GB).
     pub fn read(path: &Path) -> Result<Csv, crate::Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
+        let text = crate::io::read_text_capped(path, 1 << 30).map_err(|e| e.into_error(path, "table"))?;
         Csv::parse(&text, path)
     }
 

@@ -383,7 +383,10 @@ impl Workspace {
         let n = model.n_dofs();
         // Lanczos on H⁻¹ (converges in tens of solves where inverse iteration may need 60, and
         // does not stall on a close second eigenvalue); inverse iteration where it cannot run.
-        let settings = crate::modes::ModeSettings { count: 1, ..Default::default() };
+        // To a Ritz residual of 1e-8 (the modes' default is 1e-12): the Rayleigh quotient below
+        // is good to its square, and a load path computes this at every state (λ = 5.6e-4,
+        // n = 8: 15 → 12 solves, the eigenvalue the same to 7e-13).
+        let settings = crate::modes::ModeSettings { count: 1, tolerance: 1e-8, ..Default::default() };
         let v = match crate::modes::block_lanczos(&mut self.ldlt, n, 1, &settings, par) {
             Ok((y, _)) => y.col(0).iter().copied().collect(),
             Err(_) => lowest_mode(&mut self.ldlt, n, par),

@@ -402,6 +402,14 @@ pub struct Case {
     pub config: CaseConfig,
 }
 
+/// Most cases a plan may have (issue 32 item 1): a plan with more is refused, with its count,
+/// before anything is written (a 220-byte plan of two 10³-value ranges once became a 606 MB
+/// study.json).
+pub const MAX_CASES: usize = 100_000;
+
+/// Largest plan file read (a plan is a few hundred bytes of TOML).
+pub const MAX_PLAN_BYTES: u64 = 1 << 20;
+
 /// ridgesim's version as major.minor.
 pub fn version_major_minor() -> String {
     crate::VERSION.splitn(3, '.').take(2).collect::<Vec<_>>().join(".")
@@ -441,9 +449,9 @@ impl Plan {
         Ok(plan)
     }
 
-    /// Read and parse a plan file.
+    /// Read and parse a plan file (a regular file of at most [`MAX_PLAN_BYTES`]).
     pub fn read(path: &std::path::Path) -> Result<Plan, crate::Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
+        let text = crate::io::read_text_capped(path, MAX_PLAN_BYTES).map_err(|e| e.into_error(path, "plan"))?;
         Plan::from_toml(&text).map_err(|e| {
             let message = if e.field == "plan" { e.message } else { format!("{}: {}", e.field, e.message) };
             InputError::new("plan", format!("{}: {message}", path.display())).into()
@@ -533,6 +541,16 @@ impl Plan {
         let ridge_cells: Vec<Option<u32>> = a.ridge_cells.as_ref().map_or(vec![None], |r| r.values().into_iter().map(Some).collect());
         let starts = a.start.values();
         let shells = a.shell.values();
+        let n_res = resolutions.as_ref().map_or(1, Vec::len);
+        let count = [lambdas.len(), dihedrals.len(), flanks.len(), n_res, floors.len(), ridge_cells.len(), starts.len(), shells.len()]
+            .iter()
+            .fold(1usize, |a, &b| a.saturating_mul(b));
+        if count > MAX_CASES {
+            return Err(InputError::new(
+                "plan",
+                format!("{count} cases (the product of the axes' lengths), allowed at most {MAX_CASES}: split the study into several plans"),
+            ));
+        }
         distinct("axes.lambda", &lambdas)?;
         distinct("axes.dihedral_deg", &dihedrals)?;
         distinct("axes.flanks", &flanks)?;
@@ -568,7 +586,6 @@ impl Plan {
             },
         };
         let version = version_major_minor();
-        let n_res = resolutions.as_ref().map_or(1, Vec::len);
         let mut cases = Vec::new();
         for (il, &lambda) in lambdas.iter().enumerate() {
             for (id, &dihedral_deg) in dihedrals.iter().enumerate() {

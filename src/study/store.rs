@@ -105,13 +105,17 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<(), crate::Error> {
     crate::io::write_atomic(path, text.as_bytes()).map_err(io(path))
 }
 
+/// Largest store file read (study.json lists every case, ≈ 1 KB each, at most
+/// [`crate::study::plan::MAX_CASES`] of them; a case's summary is a few KB).
+const MAX_STORE_FILE_BYTES: u64 = 1 << 28;
+
 fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Option<T>, crate::Error> {
-    match std::fs::read_to_string(path) {
+    match crate::io::read_text_capped(path, MAX_STORE_FILE_BYTES) {
         Ok(text) => serde_json::from_str(&text)
             .map(Some)
             .map_err(|e| InputError::new("out", format!("{} cannot be read ({e}); remove it to recompute", path.display())).into()),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(crate::Error::io(path, e)),
+        Err(crate::io::CappedReadError::NotFound(_)) => Ok(None),
+        Err(e) => Err(e.into_error(path, "out")),
     }
 }
 
