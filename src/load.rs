@@ -490,7 +490,10 @@ impl LoadRun<'_> {
         self.set_load(load);
         let settings = SolveSettings { max_iterations: self.load.branch_iterations, ..self.solve };
         self.solves += 1;
-        match self.minimize(&start, &settings) {
+        // The start is a prediction beside the equilibrium: straight into the exact phase
+        // (λ = 1.25e-4, n = 8: the load steps' iterations 107 → 98, the threshold the same).
+        let newton = newton::NewtonSettings { start_exact: true, ..Default::default() };
+        match self.minimize_in(&start, &SolveSettings { tangent: Tangent::Displacement, ..settings }, &newton) {
             Ok(m) => Ok(Continued::Equilibrium(self.observe(load, m)?)),
             Err(MinimizeError::MaxIterations { state, .. }) => Ok(Continued::Departed(state.q)),
             Err(error) => Err(LoadError::Minimize { load, error }),
@@ -568,11 +571,16 @@ impl LoadRun<'_> {
 
     /// One Newton solve at the current load with the settings' own tangent.
     fn minimize_with(&mut self, from: &[f64], settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
+        self.minimize_in(from, settings, &Default::default())
+    }
+
+    /// One Newton solve at the current load with the settings' own tangent and these Newton knobs.
+    fn minimize_in(&mut self, from: &[f64], settings: &SolveSettings, newton: &newton::NewtonSettings) -> Result<Minimized, MinimizeError> {
         if self.workspace.is_none() {
             self.workspace = Some(newton::Workspace::new(&self.ridge.model)?);
         }
         let workspace = self.workspace.as_mut().expect("just created");
-        newton::minimize_in(workspace, &self.ridge.model, from, settings, &Default::default())
+        newton::minimize_in(workspace, &self.ridge.model, from, settings, newton)
     }
 
     fn observe(&mut self, load: f64, m: Minimized) -> Result<LoadStep, LoadError> {

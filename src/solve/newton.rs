@@ -47,6 +47,9 @@ pub struct NewtonSettings {
     /// extended to while the energy along it still falls (`extend_step`; docs/model.md §5);
     /// 1 = never extended.
     pub max_shifted_extension: f64,
+    /// Begin in the exact phase instead of with projected steps until the decrement is small:
+    /// for a start next to the minimum (a load path's predicted equilibrium).
+    pub start_exact: bool,
 }
 
 impl Default for NewtonSettings {
@@ -59,6 +62,7 @@ impl Default for NewtonSettings {
             mixed_until: 1e-10,
             mixed_gradient_drop: 1e-2,
             max_shifted_extension: 16.0,
+            start_exact: false,
         }
     }
 }
@@ -422,7 +426,7 @@ pub fn minimize_in(
     if !e.total.is_finite() {
         return Err(MinimizeError::NonFinite { iteration: 0, energies: e });
     }
-    let mut exact = false;
+    let mut exact = newton.start_exact;
     let mut shift = 0.0;
     let mut lagged_shift = LaggedShift::default();
     let mut history = Vec::new();
