@@ -447,7 +447,17 @@ struct BranchTangent {
 impl<'a> LoadRun<'a> {
     /// A load run on `ridge`; `on_step` is called after each accepted equilibrium.
     pub fn new(ridge: &'a mut Ridge, solve: SolveSettings, load: LoadSettings, on_step: &'a mut dyn FnMut(&LoadStep)) -> LoadRun<'a> {
-        LoadRun { ridge, solve, load, on_step, checkpoint: None, workspace: None, solves: 0, tangent: None, timings: PathTimings::default() }
+        LoadRun {
+            ridge,
+            solve,
+            load,
+            on_step,
+            checkpoint: None,
+            workspace: None,
+            solves: 0,
+            tangent: None,
+            timings: PathTimings::default(),
+        }
     }
 
     /// Newton solves this run has made so far (all entries together).

@@ -309,7 +309,10 @@ fn read_checkpoint(path: &std::path::Path, configuration: &serde_json::Value, n_
             ),
         ));
     }
-    stored.checkpoint.validate(n_dofs).map_err(|e| input("resume", format!("{}: {e}; remove it or run without --resume", path.display())))?;
+    stored
+        .checkpoint
+        .validate(n_dofs)
+        .map_err(|e| input("resume", format!("{}: {e}; remove it or run without --resume", path.display())))?;
     Ok(Some(stored.checkpoint))
 }
 

@@ -111,7 +111,11 @@ fn install_panic_hook() {
         }
         let place = info.location().map_or(String::new(), |l| format!(" at {}:{}", l.file(), l.line()));
         use std::io::Write;
-        let _ = writeln!(std::io::stderr(), "error: internal error (a bug in ridgesim; please report it): {}{place}", message.replace('\n', " "));
+        let _ = writeln!(
+            std::io::stderr(),
+            "error: internal error (a bug in ridgesim; please report it): {}{place}",
+            message.replace('\n', " ")
+        );
         std::process::exit(1);
     }));
 }

@@ -45,7 +45,8 @@ impl CappedReadError {
 /// than the cap is refused before it is read, and one that grows past it while being read is
 /// refused too.
 pub fn read_text_capped(path: &Path, max_bytes: u64) -> Result<String, CappedReadError> {
-    let meta = fs::metadata(path).map_err(|e| if e.kind() == io::ErrorKind::NotFound { CappedReadError::NotFound(e) } else { CappedReadError::Io(e) })?;
+    let meta = fs::metadata(path)
+        .map_err(|e| if e.kind() == io::ErrorKind::NotFound { CappedReadError::NotFound(e) } else { CappedReadError::Io(e) })?;
     if !meta.is_file() {
         return Err(CappedReadError::Refused("not a regular file (a directory, FIFO or device is not read)".into()));
     }

@@ -548,7 +548,9 @@ impl Plan {
         if count > MAX_CASES {
             return Err(InputError::new(
                 "plan",
-                format!("{count} cases (the product of the axes' lengths), allowed at most {MAX_CASES}: split the study into several plans"),
+                format!(
+                    "{count} cases (the product of the axes' lengths), allowed at most {MAX_CASES}: split the study into several plans"
+                ),
             ));
         }
         distinct("axes.lambda", &lambdas)?;
