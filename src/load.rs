@@ -480,21 +480,24 @@ impl LoadRun<'_> {
     }
 
     /// The certified equilibrium at this load from `from`, with its observables.
+    /// The displacement tangent (see [`LoadRun::continue_branch`]).
     fn equilibrium(&mut self, load: f64, from: &[f64]) -> Result<LoadStep, LoadError> {
-        self.equilibrium_within(load, from, self.solve.max_iterations)
+        self.solve_at(load, from, SolveSettings { tangent: Tangent::Displacement, ..self.solve })
     }
 
-    /// [`LoadRun::equilibrium`] with at most `max_iterations` Newton iterations.
-    fn equilibrium_within(&mut self, load: f64, from: &[f64], max_iterations: usize) -> Result<LoadStep, LoadError> {
+    /// One Newton solve at `load` from `from` with these settings (their tangent), observed.
+    fn solve_at(&mut self, load: f64, from: &[f64], settings: SolveSettings) -> Result<LoadStep, LoadError> {
         self.set_load(load);
         self.solves += 1;
-        let settings = SolveSettings { max_iterations, ..self.solve };
-        let m = self.minimize(from, &settings).map_err(|error| LoadError::Minimize { load, error })?;
+        let m = self.minimize_with(from, &settings).map_err(|error| LoadError::Minimize { load, error })?;
         self.observe(load, m)
     }
 
     /// Continue the pre-buckled branch from the equilibrium `from` to this load with at most
     /// `branch_iterations` Newton iterations, from the predicted equilibrium ([`BranchTangent`]).
+    /// With the displacement tangent (docs/model.md §5): each step starts next to its
+    /// equilibrium, so the mixed tangent saves little here (measured: `buckle --lambda 1e-3`
+    /// none, 1.77e-5 6%), and the branch is told apart by its iteration count.
     fn continue_branch(&mut self, load: f64, from: &LoadStep) -> Result<Continued, LoadError> {
         let start = self.predicted(from, load).map_err(|error| LoadError::Minimize { load, error })?;
         self.set_load(load);
@@ -562,24 +565,11 @@ impl LoadRun<'_> {
     /// iterations, 112 s, E = 15.420, the new ridge at 0.41 against 0.40 (trust region: 92
     /// iterations, 85 s and still at E = 16.89).
     fn snap(&mut self, load: f64, from: &[f64], max_iterations: usize) -> Result<LoadStep, LoadError> {
-        self.set_load(load);
-        self.solves += 1;
-        let settings = SolveSettings { max_iterations, tangent: Tangent::Mixed, ..self.solve };
-        let m = self.minimize_with(from, &settings).map_err(|error| LoadError::Minimize { load, error })?;
-        self.observe(load, m)
+        self.solve_at(load, from, SolveSettings { max_iterations, tangent: Tangent::Mixed, ..self.solve })
     }
 
-    /// One Newton solve at the current load, in the path's workspace. Always with the
-    /// displacement tangent (docs/model.md §5): each load step starts next to its equilibrium,
-    /// so the mixed tangent saves little there (measured: `buckle --lambda 1e-3` none, 1.77e-5
-    /// 6%), while the snap past the threshold is a long projected descent whose branch it
-    /// changes (at 1.77e-5 a post-buckled state with four more small ridges, 2.6% higher), and
-    /// the pre-buckled branch is told apart by its iteration count (`branch_iterations`).
-    fn minimize(&mut self, from: &[f64], settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
-        self.minimize_with(from, &SolveSettings { tangent: Tangent::Displacement, ..*settings })
-    }
-
-    /// One Newton solve at the current load with the settings' own tangent.
+    /// One Newton solve at the current load, in the path's workspace, with the settings' own
+    /// tangent.
     fn minimize_with(&mut self, from: &[f64], settings: &SolveSettings) -> Result<Minimized, MinimizeError> {
         self.minimize_in(from, settings, &Default::default())
     }
@@ -711,11 +701,7 @@ impl LoadRun<'_> {
         // A relaxation from a guess, not a step along the branch: the mixed tangent, as `relax`
         // takes (docs/model.md §5; λ = 1.77e-5 on the resolved ridge, n = 8: displacement 85
         // iterations, 226 s).
-        self.set_load(0.0);
-        self.solves += 1;
-        let settings = SolveSettings { tangent: Tangent::Mixed, ..self.solve };
-        let m = self.minimize_with(&start, &settings).map_err(|error| LoadError::Minimize { load: 0.0, error })?;
-        let mut rest = self.observe(0.0, m)?;
+        let mut rest = self.solve_at(0.0, &start, SolveSettings { tangent: Tangent::Mixed, ..self.solve })?;
         self.timings.rest_seconds += t.elapsed().as_secs_f64();
         let d0 = vertex_distance(self.ridge, &rest.q);
         rest.delta = 0.0;

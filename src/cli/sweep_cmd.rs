@@ -43,8 +43,8 @@ pub struct SweepArgs {
 }
 
 pub fn run(a: SweepArgs) -> Result<(), CliError> {
-    let plan = Plan::read(&a.plan)?;
     let text = crate::io::read_text_capped(&a.plan, crate::study::plan::MAX_PLAN_BYTES).map_err(|e| e.into_error(&a.plan, "plan"))?;
+    let plan = Plan::from_file_text(&text, &a.plan)?;
     let n_cases = plan.cases()?.len();
     requires(!a.slurm && a.partition.is_some(), "partition", "--slurm")?;
     requires(!a.slurm && a.time.is_some(), "time", "--slurm")?;

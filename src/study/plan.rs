@@ -452,7 +452,13 @@ impl Plan {
     /// Read and parse a plan file (a regular file of at most [`MAX_PLAN_BYTES`]).
     pub fn read(path: &std::path::Path) -> Result<Plan, crate::Error> {
         let text = crate::io::read_text_capped(path, MAX_PLAN_BYTES).map_err(|e| e.into_error(path, "plan"))?;
-        Plan::from_toml(&text).map_err(|e| {
+        Plan::from_file_text(&text, path)
+    }
+
+    /// Parse the text of the plan file at `path` (errors name the file), for a caller that keeps
+    /// the text too.
+    pub fn from_file_text(text: &str, path: &std::path::Path) -> Result<Plan, crate::Error> {
+        Plan::from_toml(text).map_err(|e| {
             let message = if e.field == "plan" { e.message } else { format!("{}: {}", e.field, e.message) };
             InputError::new("plan", format!("{}: {message}", path.display())).into()
         })
