@@ -107,6 +107,32 @@ fn ridge_line_descriptors_of_known_fields() {
 }
 
 #[test]
+fn ridge_line_halves_locate_two_mirror_packets() {
+    // Two packets 0.28 X from their vertices (s = 0.28 and 0.72), the second twice as large, on a
+    // line without a node at the midpoint (as the resolved ridge): each half's centroid is its
+    // packet's distance from that half's vertex, its envelope the one-packet value ≈ 1.671 σ, and
+    // the shares of ∫w² are 1 : 4.
+    let s: Vec<f64> = (0..600).map(|i| (i as f64 + 0.5) / 600.0).collect();
+    let sigma = 0.03;
+    let packet = |x: f64, c: f64| (-(x - c).powi(2) / (2.0 * sigma * sigma)).exp() * (200.0 * (x - c)).sin();
+    let w: Vec<f64> = s.iter().map(|&x| packet(x, 0.28) - 2.0 * packet(1.0 - x, 0.28)).collect();
+    let r = ridge_line_shape(&s, &w, 2.0);
+    let one_packet = (std::f64::consts::PI / 4.0) / (0.375 * (std::f64::consts::PI / 2.0).sqrt()) * sigma;
+    for h in 0..2 {
+        assert!((r.half_positions[h].unwrap() - 0.28).abs() < 1e-3, "{r:?}");
+        assert!(rel(r.half_envelopes[h].unwrap(), one_packet) < 0.03, "{r:?}");
+    }
+    assert!((r.half_shares[0] - 0.2).abs() < 1e-3 && (r.half_shares[1] - 0.8).abs() < 1e-3, "{r:?}");
+    // The whole line's envelope counts both packets (more than one's); its RMS width their separation.
+    assert!(r.envelope_length.unwrap() > 1.2 * one_packet, "{r:?}");
+    // One packet only, in half B: half A has no centroid and no share.
+    let b: Vec<f64> = s.iter().map(|&x| packet(1.0 - x, 0.1)).collect();
+    let r = ridge_line_shape(&s, &b, 1.0);
+    assert!(r.half_shares[0] < 1e-12 && (r.half_shares[1] - 1.0).abs() < 1e-12, "{r:?}");
+    assert!((r.half_positions[1].unwrap() - 0.1).abs() < 1e-3, "{r:?}");
+}
+
+#[test]
 fn parity_on_the_ridge_mesh_and_fits() {
     let ridge = RidgeConfig { lambda: 2e-3, resolution: 1, ..Default::default() }.build().unwrap();
     let sheet = ridge.model.sheet();
@@ -272,6 +298,18 @@ fn modes_track_command_writes_the_table_and_summary() {
     assert!(typed.threshold.delta > 0.0 && typed.softening_track.is_some());
     let soft = typed.slopes.iter().find(|t| Some(t.track) == typed.softening_track).unwrap();
     assert!(soft.amplitude_stiffness_slope.unwrap() > 0.0 && soft.points == 2, "{soft:?}");
+    // The critical mode is that track's mode at the threshold, with the theory's scales.
+    let c = typed.critical_mode.as_ref().expect("a critical mode at the threshold");
+    let at_threshold = typed.states.last().unwrap();
+    assert_eq!((Some(c.track), c.delta_fraction), (typed.softening_track, at_threshold.delta_fraction));
+    assert_eq!((c.wavelength, c.parity, c.cylinder_estimate), (soft.wavelength, soft.parity, soft.cylinder_estimate));
+    assert!(rel(c.critical_wavelength, 2.0 * std::f64::consts::PI * 2e-3f64.powf(2.0 / 3.0)) < 1e-12);
+    assert!(rel(c.wavelength_over_critical.unwrap(), c.wavelength.unwrap() / c.critical_wavelength) < 1e-12);
+    assert!((c.half_shares[0] + c.half_shares[1] - 1.0).abs() < 1e-9, "{c:?}");
+    assert!(c.position.is_some_and(|p| p > 0.0 && p <= 0.5) && c.envelope.unwrap() > 0.0, "{c:?}");
+    // A symmetric sheet's mode (even or odd) has mirror halves: equal shares and positions.
+    assert!((c.half_shares[0] - 0.5).abs() < 1e-6 && (c.half_positions[0].unwrap() - c.half_positions[1].unwrap()).abs() < 1e-6, "{c:?}");
+    assert!(String::from_utf8_lossy(&r.stderr).contains("critical mode") || s["critical_mode"].is_object());
     for key in ["sigma_tilde", "sigma_tilde_stress", "amplitude_stiffness", "n_eff", "cylinder_estimate"] {
         assert!(s["definitions"][key].is_string(), "{key}");
     }

@@ -27,8 +27,12 @@
 //!   value on the line; `envelope_length` = (∫w² ds)²/∫w⁴ ds (1 for a uniform w, 2/3 for a sine
 //!   over the whole ridge, about 2.5 σ for one Gaussian packet exp(−s²/2σ²)); `envelope_rms` the
 //!   RMS width of w² about its centre (for an even or odd mode with two mirror lobes it measures
-//!   their separation). All `None` when the mode hardly moves the ridge-line (largest |w| there
-//!   below 10% of C);
+//!   their separation); per half of the line (A: s < ½, B: s > ½) the distance of w²'s centroid
+//!   from that half's vertex, the half's (∫w²)²/∫w⁴ (one packet's envelope) and its share of ∫w².
+//!   All `None` when the mode hardly moves the ridge-line (largest |w| there below 10% of C);
+//! * the critical mode ([`CriticalMode`]): the softening track's mode at the last state (the
+//!   threshold), its position and envelope the halves' values weighted by their shares, against
+//!   2πλ^{2/3}, the cylinder's packet scale 2π√(hR) and κXk²/h (issue 31 item 1);
 //! * `parity` = Σ a_n w_n w_{m(n)} / Σ a_n w_n², m the mirror node u → −u (the symmetry that swaps
 //!   the two vertices; a the lumped area): +1 even, −1 odd; `parity_across` the same for v → −v.
 //!   The label is even above 0.9, odd below −0.9, mixed between;
@@ -254,6 +258,14 @@ pub struct RidgeLineShape {
     pub envelope_length: Option<f64>,
     /// RMS width of w² about its centre, X.
     pub envelope_rms: Option<f64>,
+    /// Per half of the ridge-line (s < ½ from vertex A, s > ½ from vertex B): the distance of the
+    /// centroid of w² from that half's vertex, X (None for a half where w² vanishes).
+    pub half_positions: [Option<f64>; 2],
+    /// Per half: (∫w²)²/∫w⁴ over the half, X — one packet's envelope where an even or odd mode
+    /// has one in each half.
+    pub half_envelopes: [Option<f64>; 2],
+    /// Per half: its share of ∫w² ds.
+    pub half_shares: [f64; 2],
 }
 
 /// [`RidgeLineShape`] of w on the ridge-line; all `None` when max |w| there is below 10% of
@@ -264,15 +276,27 @@ pub fn ridge_line_shape(s: &[f64], w: &[f64], amplitude: f64) -> RidgeLineShape 
         return RidgeLineShape::default();
     }
     let (mut i2, mut d2, mut i4, mut m0, mut m1, mut m2) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    // Per half (a segment belongs to the half holding its middle): ∫w², ∫w⁴, ∫w²·(distance from
+    // the half's vertex).
+    let (mut h2, mut h4, mut h1) = ([0.0; 2], [0.0; 2], [0.0; 2]);
     for k in 0..s.len() - 1 {
         let (ds, a, b) = (s[k + 1] - s[k], w[k], w[k + 1]);
         if ds <= 0.0 {
             continue;
         }
         // Exact for w linear on the segment.
-        i2 += ds * (a * a + a * b + b * b) / 3.0;
+        let (seg2, seg4) =
+            (ds * (a * a + a * b + b * b) / 3.0, ds * (a.powi(4) + a.powi(3) * b + a * a * b * b + a * b.powi(3) + b.powi(4)) / 5.0);
+        i2 += seg2;
         d2 += (b - a) * (b - a) / ds;
-        i4 += ds * (a.powi(4) + a.powi(3) * b + a * a * b * b + a * b.powi(3) + b.powi(4)) / 5.0;
+        i4 += seg4;
+        let half = usize::from(s[k] + s[k + 1] > 1.0);
+        let distance = |x: f64| if half == 0 { x } else { 1.0 - x };
+        h2[half] += seg2;
+        h4[half] += seg4;
+        // ∫w² x ds exact for w and x linear on the segment (x from a to b: weights of w²'s moments).
+        let (xa, xb) = (distance(s[k]), distance(s[k + 1]));
+        h1[half] += ds * (a * a * (3.0 * xa + xb) + 2.0 * a * b * (xa + xb) + b * b * (xa + 3.0 * xb)) / 12.0;
         // Moments of w² by the trapezoidal rule.
         let (wa, wb) = (a * a, b * b);
         m0 += 0.5 * ds * (wa + wb);
@@ -294,7 +318,11 @@ pub fn ridge_line_shape(s: &[f64], w: &[f64], amplitude: f64) -> RidgeLineShape 
         .collect();
     let wavelength_sign_changes =
         (crossings.len() >= 2).then(|| 2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64);
-    RidgeLineShape { wavelength, wavelength_sign_changes, envelope_length, envelope_rms }
+    let half_positions = [0, 1].map(|h| (h2[h] > 0.0).then(|| h1[h] / h2[h]));
+    let half_envelopes = [0, 1].map(|h| (h4[h] > 0.0).then(|| h2[h] * h2[h] / h4[h]));
+    let total = h2[0] + h2[1];
+    let half_shares = [0, 1].map(|h| if total > 0.0 { h2[h] / total } else { 0.0 });
+    RidgeLineShape { wavelength, wavelength_sign_changes, envelope_length, envelope_rms, half_positions, half_envelopes, half_shares }
 }
 
 /// The mirror map of the mesh's nodes under u → −u (`axis` 0) or v → −v (`axis` 1) in material
@@ -361,6 +389,16 @@ pub struct TrackedMode {
     pub envelope_length: Option<f64>,
     /// [`RidgeLineShape::envelope_rms`], X.
     pub envelope_rms: Option<f64>,
+    /// [`RidgeLineShape::half_positions`]: the w² centroid's distance from vertex A in the half
+    /// s < ½, from vertex B in the other, X.
+    #[serde(default)]
+    pub half_positions: [Option<f64>; 2],
+    /// [`RidgeLineShape::half_envelopes`], X.
+    #[serde(default)]
+    pub half_envelopes: [Option<f64>; 2],
+    /// [`RidgeLineShape::half_shares`].
+    #[serde(default)]
+    pub half_shares: [f64; 2],
     /// [`super::ModeShape::ridge_fraction`].
     pub ridge_fraction: f64,
     /// [`super::ModeShape::participation_ratio`].
@@ -473,6 +511,91 @@ pub struct TrackThreshold {
     pub lowest_eigenvalue: Option<f64>,
 }
 
+/// The mode that reaches zero at the threshold (issue 31 item 1): the lowest mode at the track's
+/// last state — the threshold itself when the fractions end at 1 — with its shape along the
+/// ridge-line, its stiffness slopes, and the cylinder scales it is compared with (module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CriticalMode {
+    /// Its track.
+    pub track: usize,
+    /// Δ/Δ_c of the state it is read at (1: the threshold).
+    pub delta_fraction: f64,
+    /// Its eigenvalue there (the metric solved).
+    pub eigenvalue: f64,
+    /// 2π/k_rms along the ridge-line, X.
+    pub wavelength: Option<f64>,
+    /// The classical critical wavelength 2πλ^{2/3}, X.
+    pub critical_wavelength: f64,
+    /// `wavelength` / `critical_wavelength`.
+    pub wavelength_over_critical: Option<f64>,
+    /// One packet's envelope (∫w²)²/∫w⁴: the halves' values weighted by their shares of ∫w², X.
+    pub envelope: Option<f64>,
+    /// The cylinder's packet scale 2π√(hR), R = 1/C_⊥ with C_⊥λ^{1/3} = 0.5 (docs/model.md §8), X.
+    pub packet_scale: f64,
+    /// Even / odd / mixed under the vertex swap u → −u.
+    pub parity: Parity,
+    /// The parity value, in [−1, 1].
+    pub parity_value: Option<f64>,
+    /// Distance of the packets from their vertex: the halves' w² centroids weighted by their
+    /// shares, X (ridge length 1).
+    pub position: Option<f64>,
+    /// Per half (A: s < ½, B: s > ½), the centroid's distance from that half's vertex, X.
+    pub half_positions: [Option<f64>; 2],
+    /// Per half, its share of ∫w² ds.
+    pub half_shares: [f64; 2],
+    /// Share of the mode's |w|² on the ridge band.
+    pub ridge_fraction: f64,
+    /// N_eff = |v|²/C².
+    pub n_eff: f64,
+    /// d(K/C²)/dσ̃ of its track, least squares over the slope window, κ/X².
+    pub amplitude_stiffness_slope: Option<f64>,
+    /// The secant of K/C² between the track's two states nearest the threshold, κ/X².
+    pub amplitude_stiffness_secant: Option<f64>,
+    /// κXk²/h from its wavelength, κ/X².
+    pub cylinder_estimate: Option<f64>,
+    /// `amplitude_stiffness_secant` / `cylinder_estimate`.
+    pub secant_over_estimate: Option<f64>,
+}
+
+/// [`CriticalMode`] of `track` at the last state of `states`; None when that state has no mode
+/// of the track.
+fn critical_mode(states: &[TrackState], slope: &TrackSlope, lambda: f64, nu: f64) -> Option<CriticalMode> {
+    let state = states.last()?;
+    let m = state.modes.iter().find(|m| m.track == slope.track)?;
+    let theory = crate::theory::RidgeTheory::new(lambda, nu, 0.5);
+    let weighted = |values: [Option<f64>; 2]| {
+        let (mut sum, mut weight) = (0.0, 0.0);
+        for (v, share) in values.iter().zip(m.half_shares) {
+            if let Some(v) = v {
+                sum += share * v;
+                weight += share;
+            }
+        }
+        (weight > 0.0).then(|| sum / weight)
+    };
+    Some(CriticalMode {
+        track: m.track,
+        delta_fraction: state.delta_fraction,
+        eigenvalue: m.eigenvalue,
+        wavelength: m.wavelength,
+        critical_wavelength: theory.shortest_wavelength,
+        wavelength_over_critical: m.wavelength.map(|z| z / theory.shortest_wavelength),
+        envelope: weighted(m.half_envelopes),
+        packet_scale: 2.0 * std::f64::consts::PI * (theory.cylinder.thickness * theory.cylinder.radius).sqrt(),
+        parity: m.parity,
+        parity_value: m.parity_value,
+        position: weighted(m.half_positions),
+        half_positions: m.half_positions,
+        half_shares: m.half_shares,
+        ridge_fraction: m.ridge_fraction,
+        n_eff: m.n_eff,
+        amplitude_stiffness_slope: slope.amplitude_stiffness_slope,
+        amplitude_stiffness_secant: slope.amplitude_stiffness_secant,
+        cylinder_estimate: slope.cylinder_estimate,
+        secant_over_estimate: slope.amplitude_stiffness_secant.zip(slope.cylinder_estimate).map(|(a, b)| a / b).and_then(finite),
+    })
+}
+
 /// Modes tracked along a load path.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModeTrack {
@@ -489,6 +612,8 @@ pub struct ModeTrack {
     /// The track of the lowest mode at the last state: the softening (buckling) mode when the
     /// last state is the threshold.
     pub softening_track: Option<usize>,
+    /// The softening track's mode at the last state ([`CriticalMode`]).
+    pub critical_mode: Option<CriticalMode>,
     /// The σ̃ window of the slopes.
     pub slope_window: f64,
     /// Wall times.
@@ -551,6 +676,9 @@ pub fn track_modes(ridge: &mut Ridge, states: &[LoadStep], threshold: &LoadStep,
                 parity_across: mirror_v.as_ref().and_then(|m| mirror_parity(&shape.normal, area, m)),
                 envelope_length: ridge.envelope_length,
                 envelope_rms: ridge.envelope_rms,
+                half_positions: ridge.half_positions,
+                half_envelopes: ridge.half_envelopes,
+                half_shares: ridge.half_shares,
                 ridge_fraction: shape.ridge_fraction,
                 participation_ratio: shape.participation_ratio,
                 from_vertex: shape.from_vertex,
@@ -574,8 +702,9 @@ pub fn track_modes(ridge: &mut Ridge, states: &[LoadStep], threshold: &LoadStep,
     }
     let lambda = ridge.config.lambda;
     let nu = ridge.config.nu;
-    let slopes = (1..=tracker.tracks()).map(|t| track_slope(&out, t, settings.slope_window, lambda, nu)).collect();
+    let slopes: Vec<TrackSlope> = (1..=tracker.tracks()).map(|t| track_slope(&out, t, settings.slope_window, lambda, nu)).collect();
     let softening_track = out.last().and_then(|s| s.modes.first()).map(|m| m.track);
+    let critical_mode = softening_track.and_then(|t| slopes.iter().find(|s| s.track == t)).and_then(|s| critical_mode(&out, s, lambda, nu));
     Ok(ModeTrack {
         metric: settings.modes.metric,
         threshold: TrackThreshold {
@@ -589,6 +718,7 @@ pub fn track_modes(ridge: &mut Ridge, states: &[LoadStep], threshold: &LoadStep,
         tracks: tracker.tracks(),
         slopes,
         softening_track,
+        critical_mode,
         slope_window: settings.slope_window,
         seconds: TrackTimings { modes: t0.elapsed().as_secs_f64(), ..Default::default() },
     })
@@ -719,6 +849,8 @@ pub struct ModeTrackSummary {
     pub tracks: usize,
     /// The track of the lowest mode at the threshold.
     pub softening_track: Option<usize>,
+    /// That track's mode at the last state: the mode that reaches zero ([`CriticalMode`]).
+    pub critical_mode: Option<CriticalMode>,
     /// Per track.
     pub slopes: Vec<TrackSlope>,
     /// The cylinder theory at this λ (docs/model.md §8) with the resting midpoint C_⊥λ^{1/3} = 0.5.
@@ -820,6 +952,7 @@ impl ModeTrackSummary {
             states: track.states.iter().map(|s| TrackState { modes: Vec::new(), ..s.clone() }).collect(),
             tracks: track.tracks,
             softening_track: track.softening_track,
+            critical_mode: track.critical_mode.clone(),
             slopes: track.slopes.clone(),
             theory: crate::theory::RidgeTheory::new(ridge.config.lambda, ridge.config.nu, 0.5),
             seconds: TrackSeconds {
@@ -837,7 +970,7 @@ impl ModeTrackSummary {
 pub const TABLE: &str = "modes_track.csv";
 
 /// The columns of modes_track.csv, in order.
-pub const COLUMNS: [&str; 30] = [
+pub const COLUMNS: [&str; 36] = [
     "state",
     "delta_fraction",
     "sigma_tilde",
@@ -864,6 +997,12 @@ pub const COLUMNS: [&str; 30] = [
     "parity_across",
     "envelope_length",
     "envelope_rms",
+    "position_a",
+    "position_b",
+    "envelope_a",
+    "envelope_b",
+    "share_a",
+    "share_b",
     "ridge_fraction",
     "participation_ratio",
     "from_vertex",
@@ -907,6 +1046,12 @@ impl ModeTrack {
                     opt(m.parity_across),
                     opt(m.envelope_length),
                     opt(m.envelope_rms),
+                    opt(m.half_positions[0]),
+                    opt(m.half_positions[1]),
+                    opt(m.half_envelopes[0]),
+                    opt(m.half_envelopes[1]),
+                    num(m.half_shares[0]),
+                    num(m.half_shares[1]),
                     num(m.ridge_fraction),
                     num(m.participation_ratio),
                     num(m.from_vertex),
@@ -968,6 +1113,29 @@ impl ModeTrack {
             );
         }
         s += "  (* the softening track: the lowest mode at the last state)\n";
+        if let Some(c) = &self.critical_mode {
+            let o = |x: Option<f64>, p: usize| x.map_or("—".to_string(), |v| format!("{v:.p$}"));
+            s += &format!(
+                "  critical mode (track {} at Δ/Δ_c = {:.4}): {} (parity {}), wavelength {} X = {} × 2πλ^(2/3), packet envelope {} X (2π√(hR) = {:.4}), at {} X from its vertex (halves {} / {}, shares {:.2} / {:.2}), {:.0}% on the ridge, N_eff {:.0}; secant K/C² {} = {} × κXk²/h\n",
+                c.track,
+                c.delta_fraction,
+                c.parity.name(),
+                o(c.parity_value, 3),
+                o(c.wavelength, 4),
+                o(c.wavelength_over_critical, 2),
+                o(c.envelope, 4),
+                c.packet_scale,
+                o(c.position, 3),
+                o(c.half_positions[0], 3),
+                o(c.half_positions[1], 3),
+                c.half_shares[0],
+                c.half_shares[1],
+                100.0 * c.ridge_fraction,
+                c.n_eff,
+                c.amplitude_stiffness_secant.map_or("—".to_string(), |v| format!("{v:.4e}")),
+                o(c.secant_over_estimate, 3)
+            );
+        }
         s
     }
 }
