@@ -387,6 +387,35 @@ pub fn vertex_core_energies(ridge: &Ridge, q: &[f64]) -> [VertexCoreEnergy; 4] {
     })
 }
 
+/// Gauss–Bonnet as a check of the vertex discretisation (docs/model.md §7): the sheet meets each
+/// mirror plane at right angles, so its edges are geodesics and the total Gaussian curvature is
+/// fixed by the geometry, ∫K dA = 2 arcsin(sin²α) (π/3 at the cube edge, α = π/4), whatever the
+/// state. The discrete ∫det C dA falls short by what the mesh does not resolve at the vertices.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GaussBonnet {
+    /// Σ_t A_t det C_t over the sheet (A_t the material area, C_t the fitted curvature).
+    pub integral: f64,
+    /// The same sum over the triangles within [`VERTEX_CORE_RADIUS`] of the vertices.
+    pub within_cores: f64,
+    /// The continuum value 2 arcsin(sin²α), α = (π − dihedral)/2.
+    pub expected: f64,
+    /// `integral` / `expected`.
+    pub ratio: f64,
+}
+
+/// [`GaussBonnet`] of the state `q`.
+pub fn gauss_bonnet(ridge: &Ridge, q: &[f64]) -> GaussBonnet {
+    let sheet = ridge.model.sheet();
+    let fields = ridge.model.triangle_fields(q);
+    let gaussian: Vec<[f64; 2]> =
+        fields.curvature.iter().zip(&sheet.stretch).map(|(c, s)| [s.area * (c[0] * c[2] - c[1] * c[1]), 0.0]).collect();
+    let integral: f64 = gaussian.iter().map(|g| g[0]).sum();
+    let centres = ridge.mesh.vertex_nodes.map(|i| sheet.mesh.material[i]);
+    let within_cores = energy_within(&sheet.mesh, &gaussian, &centres, VERTEX_CORE_RADIUS)[0];
+    let expected = 2.0 * ridge.geometry.alpha().sin().powi(2).asin();
+    GaussBonnet { integral, within_cores, expected, ratio: integral / expected }
+}
+
 /// A patch whose peak |ΔC_uu| is below this fraction of the strongest patch's is not counted as
 /// a new ridge (it is a ripple beside one; `NewRidges::weak_patches` counts them).
 pub const WEAK_PATCH_FRACTION: f64 = 0.5;

@@ -391,3 +391,33 @@ fn the_profiles_of_the_resolved_ridge_are_symmetric_and_miss_no_segment() {
     let (e1, e0) = (m.energies.bending + m.energies.stretching, default.energies.bending + default.energies.stretching);
     assert!(e1 < e0 && e1 / e0 > 0.96, "resting energy {e1} on the resolved ridge, {e0} on the default mesh");
 }
+
+#[test]
+fn gauss_bonnet_approaches_its_fixed_value_as_the_vertices_are_refined() {
+    use ridgesim::config::RidgeConfig;
+    // Edges on mirror planes are geodesics: ∫K dA = 2 arcsin(sin²α) whatever the state (π/3 at
+    // the cube edge). The discrete ∫det C dA misses the part the vertex cores do not resolve, so it
+    // must rise towards that value as the finest spacing at the vertices shrinks — and the
+    // missing part lives at the vertices: nearly all of ∫det C lies within 0.05 X of them.
+    let mut last = 0.0;
+    for floor in [1.0, 0.4, 0.25] {
+        let ridge = RidgeConfig { lambda: 1e-3, resolution: 1, vertex_floor: floor, ..Default::default() }.build().unwrap();
+        let m = ridgesim::solve::relax::Relaxation::default().run(&ridge).unwrap();
+        let g = ridgesim::observe::gauss_bonnet(&ridge, &m.q);
+        assert!((g.expected - std::f64::consts::PI / 3.0).abs() < 1e-15, "{g:?}");
+        assert!((g.ratio - g.integral / g.expected).abs() < 1e-15);
+        assert!(g.ratio > last && g.ratio < 1.0, "floor {floor}: {g:?} after {last}");
+        assert!((g.within_cores - g.integral).abs() < 0.05 * g.expected, "floor {floor}: {g:?}");
+        // The summary carries it.
+        let s = ridgesim::experiment::relax::RelaxSummary::new(&ridge, &m, &Default::default());
+        assert_eq!(s.gauss_bonnet, Some(g));
+        last = g.ratio;
+    }
+    assert!(last > 0.6, "{last}");
+    // At 126°, α = 27°: 2 arcsin(sin² 27°).
+    let ridge = RidgeConfig { lambda: 1e-3, resolution: 1, dihedral_deg: 126.0, ..Default::default() }.build().unwrap();
+    let m = ridgesim::solve::relax::Relaxation::default().run(&ridge).unwrap();
+    let g = ridgesim::observe::gauss_bonnet(&ridge, &m.q);
+    let alpha = 27f64.to_radians();
+    assert!((g.expected - 2.0 * (alpha.sin() * alpha.sin()).asin()).abs() < 1e-12 && g.ratio > 0.6 && g.ratio < 1.0, "{g:?}");
+}

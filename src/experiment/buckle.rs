@@ -7,7 +7,9 @@ use crate::analysis::{QuadraticFit, quadratic_fit, quadratic_fit_fixed_e0};
 use crate::config::{Ridge, RidgeConfig};
 use crate::energy::Energies;
 use crate::load::{Checkpoint, LoadPath, LoadRun, LoadSettings, LoadStep};
-use crate::observe::{NewRidges, RidgeProfile, VertexCoreEnergy, new_ridges, ridge_profile, vertex_core_energies};
+use crate::observe::{
+    GaussBonnet, NewRidges, RidgeProfile, VertexCoreEnergy, gauss_bonnet, new_ridges, ridge_profile, vertex_core_energies,
+};
 use crate::solve::SolveSettings;
 use serde::{Deserialize, Serialize};
 
@@ -29,6 +31,10 @@ pub struct RestSummary {
     /// ([`crate::observe::vertex_core_energies`]); None in summaries made before 0.3.1.
     #[serde(default)]
     pub vertex_core: Option<[VertexCoreEnergy; 4]>,
+    /// Gauss–Bonnet check of the vertices ([`crate::observe::gauss_bonnet`]); None in summaries
+    /// made before 0.3.3.
+    #[serde(default)]
+    pub gauss_bonnet: Option<GaussBonnet>,
 }
 
 /// The threshold: the last certified pre-buckled state.
@@ -61,6 +67,10 @@ pub struct ThresholdSummary {
     /// ([`crate::observe::vertex_core_energies`]); None in summaries made before 0.3.1.
     #[serde(default)]
     pub vertex_core: Option<[VertexCoreEnergy; 4]>,
+    /// Gauss–Bonnet check of the vertices ([`crate::observe::gauss_bonnet`]); None in summaries
+    /// made before 0.3.3.
+    #[serde(default)]
+    pub gauss_bonnet: Option<GaussBonnet>,
 }
 
 /// A state after buckling or at a target Δ.
@@ -76,6 +86,10 @@ pub struct StateSummary {
     pub energies: Energies,
     /// Mean ridge-line strain over the middle half.
     pub ridge_strain_mid: f64,
+    /// Gauss–Bonnet check of the vertices ([`crate::observe::gauss_bonnet`]); None in summaries
+    /// made before 0.3.3.
+    #[serde(default)]
+    pub gauss_bonnet: Option<GaussBonnet>,
 }
 
 /// A displacement-controlled state (`--at-delta`).
@@ -291,6 +305,7 @@ pub fn buckle_resumable(
             longitudinal_radius: finite(states[0].profile.longitudinal_radius()),
             max_ratio: states[0].profile.max_ratio(),
             vertex_core: Some(vertex_core_energies(ridge, &path.rest.q)),
+            gauss_bonnet: Some(gauss_bonnet(ridge, &path.rest.q)),
         },
         steps: path.steps.len(),
         seconds: 0.0,
@@ -326,6 +341,7 @@ pub fn buckle_resumable(
             load_precision: bk.load / th.load - 1.0,
             eigenvalues: th.eigenvalues.clone(),
             vertex_core: Some(vertex_core_energies(ridge, &th.q)),
+            gauss_bonnet: Some(gauss_bonnet(ridge, &th.q)),
         });
         summary.buckled_state = Some(StateSummary {
             load: bk.load,
@@ -333,6 +349,7 @@ pub fn buckle_resumable(
             energy: bk.energies.elastic(),
             energies: bk.energies,
             ridge_strain_mid: bk.ridge_strain,
+            gauss_bonnet: Some(gauss_bonnet(ridge, &bk.q)),
         });
         // A shell rests at zero energy: the ratio is meaningless there, the work is not.
         summary.energy_ratio = if summary.shell { None } else { finite(e_c / e_rest) };

@@ -62,6 +62,10 @@ pub struct RelaxSummary {
     /// ([`crate::observe::vertex_core_energies`]); None in summaries made before 0.3.1.
     #[serde(default)]
     pub vertex_core: Option<[crate::observe::VertexCoreEnergy; 4]>,
+    /// Gauss–Bonnet check of the vertices ([`crate::observe::gauss_bonnet`]); None in summaries
+    /// made before 0.3.3.
+    #[serde(default)]
+    pub gauss_bonnet: Option<crate::observe::GaussBonnet>,
     /// Sheet thickness h in units of X.
     pub thickness_h: f64,
     /// Reduced gradient norm, κ/X.
@@ -116,6 +120,7 @@ impl RelaxSummary {
             midpoint_curvature: finite(mid_curvature),
             midpoint_curvature_scaled: finite(mid_curvature * c.lambda.cbrt()),
             vertex_core: Some(crate::observe::vertex_core_energies(ridge, &m.q)),
+            gauss_bonnet: Some(crate::observe::gauss_bonnet(ridge, &m.q)),
             thickness_h: ridge.model.material.thickness(),
             gradient_norm: m.gradient_norm,
             last_energy_change: finite(m.last_energy_change),
