@@ -55,6 +55,22 @@ fn bad_files(dir: &Path) -> Vec<(&'static str, PathBuf)> {
     let cut = dir.join("cut.vtu");
     std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
     files.push(("truncated binary", cut));
+    // Issue 32: 10¹² points claimed by a few hundred bytes (aborted on allocation before).
+    let claim = dir.join("claim.vtu");
+    let ascii = |a: &str| {
+        format!("<DataArray type=\"Int64\" Name=\"{a}\" format=\"ascii\">{}</DataArray>", if a == "types" { "5" } else { "0 1 2" })
+    };
+    std::fs::write(
+        &claim,
+        format!(
+            "<?xml version=\"1.0\"?><VTKFile type=\"UnstructuredGrid\" header_type=\"UInt64\" compressor=\"vtkZLibDataCompressor\"><UnstructuredGrid><Piece NumberOfPoints=\"1000000000000\" NumberOfCells=\"1\"><Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"binary\">AQAAAAAAAAAAAAAAAAgAAAAAAAAAAAAACAAAAAAAAAA=eJwDAAAAAAE=</DataArray></Points><Cells>{}{}{}</Cells></Piece></UnstructuredGrid></VTKFile>",
+            ascii("connectivity"),
+            ascii("offsets"),
+            ascii("types")
+        ),
+    )
+    .unwrap();
+    files.push(("10¹² points claimed", claim));
     let mut m = read();
     m.metadata.clear();
     let text = ridgesim::io::vtu::to_string(&m);

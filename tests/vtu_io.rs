@@ -512,3 +512,72 @@ fn state_vtu_has_every_field_and_round_trips() {
     bad.point_data[0].values[7] = f64::NAN;
     assert_eq!(sheet_from_vtu(&bad).err(), Some(SheetFromVtuError::NonFiniteMaterial { point: 3 }));
 }
+
+/// A binary `.vtu` (zlib, UInt64 headers) declaring `n_points` points whose one points array has
+/// the compressed header `header` and data `blocks`, and one triangle; `extra` goes into PointData.
+fn claimed_vtu(n_points: u64, header: &[u64], blocks: &[u8], extra: &str) -> String {
+    use base64::Engine;
+    let b64 = base64::engine::general_purpose::STANDARD;
+    let h: Vec<u8> = header.iter().flat_map(|w| w.to_le_bytes()).collect();
+    format!(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\" compressor=\"vtkZLibDataCompressor\">\n<UnstructuredGrid><Piece NumberOfPoints=\"{n_points}\" NumberOfCells=\"1\">\n<PointData>{extra}</PointData>\n<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"binary\">{}{}</DataArray></Points>\n<Cells><DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">0 1 2</DataArray><DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">3</DataArray><DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">5</DataArray></Cells>\n</Piece></UnstructuredGrid></VTKFile>\n",
+        b64.encode(h),
+        b64.encode(blocks)
+    )
+}
+
+fn zeros_compressed(n: usize) -> Vec<u8> {
+    use std::io::Write;
+    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+    z.write_all(&vec![0u8; n]).unwrap();
+    z.finish().unwrap()
+}
+
+#[test]
+fn claimed_counts_and_zlib_bombs_are_refused_before_they_are_decoded() {
+    // Issue 32: a 654-byte file claiming 10¹² points and an 8 TB zlib block aborted on
+    // allocation; now the claim is refused from the attribute.
+    let tiny = zeros_compressed(1000);
+    let text = claimed_vtu(1_000_000_000_000, &[1, 8 << 40, 0, tiny.len() as u64], &tiny, "");
+    let e = parse_bytes(text.as_bytes(), "claim.vtu").unwrap_err().to_string();
+    assert!(e.contains("NumberOfPoints") && e.contains(&MAX_POINTS.to_string()), "{e}");
+    // A component count past the bound, likewise.
+    let three = zeros_compressed(72);
+    let extra = "<DataArray Name=\"f\" type=\"Float64\" NumberOfComponents=\"1000000000\" format=\"ascii\">0</DataArray>";
+    let text = claimed_vtu(3, &[1, 72, 0, three.len() as u64], &three, extra);
+    let e = parse_bytes(text.as_bytes(), "comps.vtu").unwrap_err().to_string();
+    assert!(e.contains("NumberOfComponents") && e.contains(&MAX_COMPONENTS.to_string()), "{e}");
+    // A zlib bomb within the counts: 40,000 points of zeros (960 kB from ~1 kB) decode within
+    // a budget of 1 MB, but not within 100 kB — refused from its header, before decompressing.
+    let n = 40_000usize;
+    let bomb = zeros_compressed(24 * n);
+    let text = claimed_vtu(n as u64, &[1, 24 * n as u64, 0, bomb.len() as u64], &bomb, "");
+    assert!(text.len() < 4000, "{}", text.len());
+    let limits = |bytes| ReadLimits { max_decoded_bytes: bytes, ..Default::default() };
+    let ok = parse_bytes_with(text.as_bytes(), "bomb.vtu", limits(1_000_000)).unwrap();
+    assert_eq!(ok.points.len(), n);
+    let e = parse_bytes_with(text.as_bytes(), "bomb.vtu", limits(100_000)).unwrap_err().to_string();
+    assert!(e.contains("more than the 100000 expected") && e.contains("decode to at most 100000 bytes together"), "{e}");
+    // The budget counts every array of the file together: a second array of the same size does
+    // not fit in what the first left.
+    let field = format!(
+        "<DataArray Name=\"f\" type=\"Float64\" NumberOfComponents=\"3\" format=\"binary\">{}</DataArray>",
+        &claimed_vtu(n as u64, &[1, 24 * n as u64, 0, bomb.len() as u64], &bomb, "")
+            .split("format=\"binary\">")
+            .nth(1)
+            .unwrap()
+            .split('<')
+            .next()
+            .unwrap()
+    );
+    let text = claimed_vtu(n as u64, &[1, 24 * n as u64, 0, bomb.len() as u64], &bomb, &field);
+    assert!(parse_bytes_with(text.as_bytes(), "two.vtu", limits(2_000_000)).is_ok());
+    let e = parse_bytes_with(text.as_bytes(), "two.vtu", limits(1_500_000)).unwrap_err().to_string();
+    assert!(e.contains("decode to at most 1500000 bytes together"), "{e}");
+    // The defaults are the documented constants.
+    let d = ReadLimits::default();
+    assert_eq!(
+        (d.max_points, d.max_cells, d.max_components, d.max_decoded_bytes),
+        (MAX_POINTS, MAX_CELLS, MAX_COMPONENTS, MAX_DECODED_BYTES)
+    );
+}

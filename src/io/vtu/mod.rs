@@ -28,11 +28,49 @@ mod binary;
 mod reader;
 mod writer;
 
-pub use reader::{parse, parse_bytes, read_vtu};
+pub use reader::{parse, parse_bytes, parse_bytes_with, read_vtu};
 pub use writer::{to_string, to_string_as, write_vtu, write_vtu_as};
 
 /// The largest input file read (2 GiB); larger ones are refused before reading.
 pub const MAX_INPUT_BYTES: u64 = 2 << 30;
+
+/// The most points a `.vtu` may declare (`NumberOfPoints`): ten times the largest mesh ridgesim
+/// can solve in 24 GB (6.4e5 nodes, BENCHMARKS.md "Scale"). A larger claim is refused from the
+/// attribute, before any array is decoded (a 654-byte file claiming 10¹² points aborted on
+/// allocation).
+pub const MAX_POINTS: usize = 10_000_000;
+
+/// The most cells a `.vtu` may declare (`NumberOfCells`): two triangles per point.
+pub const MAX_CELLS: usize = 2 * MAX_POINTS;
+
+/// The most components a `DataArray` may declare (ridgesim writes at most 3; VTK tensors have 9).
+pub const MAX_COMPONENTS: usize = 64;
+
+/// The most bytes all the binary arrays of one file may decode to together (1 GiB, about six
+/// times what a 10⁶-node state needs), checked from each array's header before it is
+/// decompressed: a zlib bomb (1032:1 at most) stops there with a clear error instead of
+/// growing to what its headers claim.
+pub const MAX_DECODED_BYTES: usize = 1 << 30;
+
+/// The bounds one `.vtu` read enforces; [`ReadLimits::default`] is the constants above, which
+/// [`read_vtu`], [`parse`] and [`parse_bytes`] use ([`parse_bytes_with`] takes others).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ReadLimits {
+    /// [`MAX_POINTS`].
+    pub max_points: usize,
+    /// [`MAX_CELLS`].
+    pub max_cells: usize,
+    /// [`MAX_COMPONENTS`].
+    pub max_components: usize,
+    /// [`MAX_DECODED_BYTES`].
+    pub max_decoded_bytes: usize,
+}
+
+impl Default for ReadLimits {
+    fn default() -> Self {
+        ReadLimits { max_points: MAX_POINTS, max_cells: MAX_CELLS, max_components: MAX_COMPONENTS, max_decoded_bytes: MAX_DECODED_BYTES }
+    }
+}
 
 /// How a `.vtu` is written.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]

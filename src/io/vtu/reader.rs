@@ -1,8 +1,9 @@
 //! Reading `.vtu` files: a small XML parser and the VTK UnstructuredGrid structure on top.
 
 use super::binary::{self, Layout, Numbers};
-use super::{DataArray, FIELD_PREFIX, MAX_INPUT_BYTES, META_PREFIX, VTK_TRIANGLE, VtuError, VtuMesh, io_error, parse_error};
+use super::{DataArray, FIELD_PREFIX, MAX_INPUT_BYTES, META_PREFIX, ReadLimits, VTK_TRIANGLE, VtuError, VtuMesh, io_error, parse_error};
 use std::borrow::Cow;
+use std::cell::Cell;
 use std::fmt;
 use std::path::Path;
 
@@ -67,6 +68,11 @@ pub fn parse(text: &str, path_for_messages: &str) -> Result<VtuMesh, VtuError> {
 /// Parse the bytes of a `.vtu` file: the XML, and raw binary `<AppendedData>` after it when
 /// there is some. `path_for_messages` prefixes error messages.
 pub fn parse_bytes(bytes: &[u8], path_for_messages: &str) -> Result<VtuMesh, VtuError> {
+    parse_bytes_with(bytes, path_for_messages, ReadLimits::default())
+}
+
+/// [`parse_bytes`] within these [`ReadLimits`].
+pub fn parse_bytes_with(bytes: &[u8], path_for_messages: &str, limits: ReadLimits) -> Result<VtuMesh, VtuError> {
     let name = path_for_messages;
     // Appended data may be raw binary: the XML before it is parsed (closed by `</VTKFile>`),
     // and the data after its `_` marker is addressed by the arrays' offsets.
@@ -98,7 +104,14 @@ pub fn parse_bytes(bytes: &[u8], path_for_messages: &str) -> Result<VtuMesh, Vtu
         Ok(t) => Cow::Owned(format!("{t}</VTKFile>")),
         Err(utf8) => return Err(parse_error(name, format!("file is not valid UTF-8 (at byte {})", utf8.valid_up_to()))),
     };
-    let cx = Ctx { text: &text, path: name, layout: Layout { header_bytes: 4, compressed: false, little_endian: true }, appended: None };
+    let cx = Ctx {
+        text: &text,
+        path: name,
+        layout: Layout { header_bytes: 4, compressed: false, little_endian: true },
+        appended: None,
+        limits,
+        decoded: Cell::new(0),
+    };
     let doc = parse_xml(&cx)?;
     let root = &doc.root;
     let layout = layout_of(&cx, root)?;
@@ -109,7 +122,8 @@ pub fn parse_bytes(bytes: &[u8], path_for_messages: &str) -> Result<VtuMesh, Vtu
             (false, Cow::Owned(data.iter().copied().take_while(|&b| b != b'<').filter(|b| !b.is_ascii_whitespace()).collect()))
         }
     });
-    let cx = Ctx { text: &text, path: name, layout, appended: appended.as_ref().map(|(r, d)| (*r, d.as_ref())) };
+    let cx =
+        Ctx { text: &text, path: name, layout, appended: appended.as_ref().map(|(r, d)| (*r, d.as_ref())), limits, decoded: Cell::new(0) };
     parse_doc(&cx, &doc)
 }
 
@@ -156,8 +170,8 @@ fn parse_doc(cx: &Ctx<'_>, doc: &Document<'_>) -> Result<VtuMesh, VtuError> {
         return Err(cx.err_at(extra.offset, "multiple <Piece> elements are not supported"));
     }
 
-    let n_points = count_attr(cx, piece, "NumberOfPoints")?;
-    let n_cells = count_attr(cx, piece, "NumberOfCells")?;
+    let n_points = count_attr(cx, piece, "NumberOfPoints", cx.limits.max_points)?;
+    let n_cells = count_attr(cx, piece, "NumberOfCells", cx.limits.max_cells)?;
     let points = read_points(cx, piece, n_points)?;
     let triangles = read_cells(cx, piece, n_points, n_cells)?;
     let point_data = read_data_arrays(cx, piece.child("PointData"), "point", n_points, "points")?;
@@ -178,6 +192,10 @@ struct Ctx<'a> {
     /// The appended data after its `_` marker, and whether it is raw (else base64, whitespace
     /// removed).
     appended: Option<(bool, &'a [u8])>,
+    /// The bounds of this read.
+    limits: ReadLimits,
+    /// Bytes the binary arrays have decoded to so far (against `limits.max_decoded_bytes`).
+    decoded: Cell<usize>,
 }
 
 impl<'a> Ctx<'a> {
@@ -249,7 +267,7 @@ fn find_from(text: &str, from: usize, pat: &str) -> Option<usize> {
 /// Parse the XML structure. Stops at the end of the root element; rejects
 /// `<AppendedData>` and non-ASCII DataArrays as soon as they are opened.
 fn parse_xml<'a>(cx: &Ctx<'a>) -> Result<Document<'a>, VtuError> {
-    let cx = &Ctx { text: cx.text, path: cx.path, layout: cx.layout, appended: None };
+    let cx = &Ctx { text: cx.text, path: cx.path, layout: cx.layout, appended: None, limits: cx.limits, decoded: Cell::new(0) };
     let text = cx.text;
     let mut pos = if text.starts_with('\u{feff}') { 3 } else { 0 };
     let mut stack: Vec<Element<'a>> = Vec::new();
@@ -439,7 +457,9 @@ fn binary_numbers(cx: &Ctx<'_>, el: &Element<'_>, what: &str, max_values: usize)
     }
     let ty = el.attr("type").ok_or_else(|| cx.err_at(el.offset, format!("{what}: a {format} DataArray needs a type")))?;
     let size = binary::type_size(ty).ok_or_else(|| cx.err_at(el.offset, format!("{what} has unsupported type \"{}\"", shorten(ty))))?;
-    let max_bytes = max_values.saturating_mul(size);
+    let budget = cx.limits.max_decoded_bytes.saturating_sub(cx.decoded.get());
+    let claimed_max = max_values.saturating_mul(size);
+    let max_bytes = claimed_max.min(budget);
     let bytes = if format == "binary" {
         let chars: Vec<u8> = el.text.iter().flat_map(|s| s.bytes()).filter(|b| !b.is_ascii_whitespace()).collect();
         binary::decode_base64(&chars, &cx.layout, max_bytes)
@@ -451,7 +471,15 @@ fn binary_numbers(cx: &Ctx<'_>, el: &Element<'_>, what: &str, max_values: usize)
         let at = data.get(offset..).ok_or_else(|| cx.err_at(el.offset, format!("{what}: offset {offset} is past the appended data")))?;
         if raw { binary::decode_raw(at, &cx.layout, max_bytes) } else { binary::decode_base64(at, &cx.layout, max_bytes) }
     };
-    let bytes = bytes.map_err(|m| cx.err_at(el.offset, format!("{what}: {m}")))?;
+    let bytes = bytes.map_err(|m| {
+        let limit = if max_bytes < claimed_max {
+            format!(" (all binary arrays of a file decode to at most {} bytes together)", cx.limits.max_decoded_bytes)
+        } else {
+            String::new()
+        };
+        cx.err_at(el.offset, format!("{what}: {m}{limit}"))
+    })?;
+    cx.decoded.set(cx.decoded.get() + bytes.len());
     binary::numbers(&bytes, ty, cx.layout.little_endian).map(Some).map_err(|m| cx.err_at(el.offset, format!("{what}: {m}")))
 }
 
@@ -501,9 +529,13 @@ fn unescape_attr(raw: &str) -> Result<Cow<'_, str>, String> {
 // --- VTK structure ----------------------------------------------------------
 
 /// A required non-negative integer attribute of `<Piece>`.
-fn count_attr(cx: &Ctx<'_>, piece: &Element<'_>, name: &str) -> Result<usize, VtuError> {
+fn count_attr(cx: &Ctx<'_>, piece: &Element<'_>, name: &str, max: usize) -> Result<usize, VtuError> {
     let value = piece.attr(name).ok_or_else(|| cx.err_at(piece.offset, format!("<Piece> has no {name} attribute")))?;
-    value.trim().parse().map_err(|_| cx.err_at(piece.offset, format!("<Piece> has invalid {name}=\"{}\"", shorten(value))))
+    match value.trim().parse::<u64>() {
+        Ok(n) if n <= max as u64 => Ok(n as usize),
+        Ok(n) => Err(cx.err_at(piece.offset, format!("<Piece> declares {name}=\"{n}\", allowed at most {max}"))),
+        Err(_) => Err(cx.err_at(piece.offset, format!("<Piece> has invalid {name}=\"{}\"", shorten(value)))),
+    }
 }
 
 /// NumberOfComponents (at least 1), or `default` when absent.
@@ -511,7 +543,10 @@ fn components(cx: &Ctx<'_>, el: &Element<'_>, what: &str, default: usize) -> Res
     match el.attr("NumberOfComponents") {
         None => Ok(default),
         Some(v) => match v.trim().parse::<usize>() {
-            Ok(n) if n > 0 => Ok(n),
+            Ok(n) if n > 0 && n <= cx.limits.max_components => Ok(n),
+            Ok(n) if n > 0 => {
+                Err(cx.err_at(el.offset, format!("{what} declares NumberOfComponents=\"{n}\", allowed 1 … {}", cx.limits.max_components)))
+            }
             _ => Err(cx.err_at(el.offset, format!("{what} has invalid NumberOfComponents=\"{}\"", shorten(v)))),
         },
     }
