@@ -103,7 +103,7 @@ fn a_killed_load_path_resumes_to_the_uninterrupted_result() {
     assert!(!other.join("summary.json").exists());
 
     // A stale temp file of a killed writer is removed at the start.
-    std::fs::write(out.join("summary.json.tmp.4194305"), b"partial").unwrap();
+    std::fs::write(out.join(".summary.json.ridgesim-tmp.4194305"), b"partial").unwrap();
     let child = command(&out, &["--resume"]).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
     let killed_bisecting = kill_when(child, &out, |s, phase| s > steps && phase == "bisecting");
     if killed_bisecting {
@@ -113,7 +113,7 @@ fn a_killed_load_path_resumes_to_the_uninterrupted_result() {
     } else {
         eprintln!("note: the resumed run finished before it could be killed while bisecting");
     }
-    assert!(!out.join("summary.json.tmp.4194305").exists());
+    assert!(!out.join(".summary.json.ridgesim-tmp.4194305").exists());
     assert!(!out.join("checkpoint.json").exists());
     assert_eq!(summary(&out), summary(&whole), "summary.json differs from the uninterrupted run's");
     assert_eq!(path_rows(&out), path_rows(&whole), "path.csv differs from the uninterrupted run's");

@@ -140,18 +140,29 @@ fn recovery_spares_a_running_writer_and_removes_dead_temp_files() {
     // process's temp files stay; a temp file of a pid no process can have (above Linux's
     // pid_max) goes.
     let live = stage(&out, "new");
-    let mine = format!("checkpoint.json.tmp.{}", std::process::id());
+    let mine = format!(".checkpoint.json.ridgesim-tmp.{}", std::process::id());
     std::fs::write(out.join(&mine), "mine").unwrap();
-    std::fs::write(out.join("summary.json.tmp.4194305"), "dead").unwrap();
-    std::fs::write(out.join("sheet.vtu.tmp.4194305"), "dead").unwrap();
-    std::fs::write(out.join("notes.tmp.txt"), "a user's file").unwrap();
+    std::fs::write(out.join(".summary.json.ridgesim-tmp.4194305"), "dead").unwrap();
+    std::fs::write(out.join(".sheet.vtu.ridgesim-tmp.4194305"), "dead").unwrap();
+    // A user's files that only look like temp files (issue 32): never removed — not even one
+    // named as ridgesim's temp files were before 0.3.3, nor a link named as they are now.
+    let users = ["notes.tmp.txt", "data.tmp.4194305", "sheet.vtu.tmp.4194305"];
+    for u in users {
+        std::fs::write(out.join(u), "a user's file").unwrap();
+    }
+    #[cfg(unix)]
+    std::os::unix::fs::symlink("notes.tmp.txt", out.join(".link.ridgesim-tmp.4194305")).unwrap();
     let r = recover(&out).unwrap();
     assert_eq!((r.rolled_forward, r.staging_removed, r.temp_removed), (0, 0, 2), "{r:?}");
     assert!(live.staging().is_dir(), "a running writer's staging directory stays");
-    assert!(out.join(&mine).is_file() && out.join("notes.tmp.txt").is_file());
+    assert!(out.join(&mine).is_file() && users.iter().all(|u| out.join(u).is_file()));
     live.commit().unwrap();
     std::fs::remove_file(out.join(&mine)).unwrap();
-    std::fs::remove_file(out.join("notes.tmp.txt")).unwrap();
+    for u in users {
+        std::fs::remove_file(out.join(u)).unwrap();
+    }
+    #[cfg(unix)]
+    std::fs::remove_file(out.join(".link.ridgesim-tmp.4194305")).unwrap();
     assert_eq!(tree(&out), expected("new"));
     // A journal that is not one is an error naming it, never guessed at.
     std::fs::write(out.join(".commit-4194305-0.json"), "{").unwrap();
@@ -238,7 +249,7 @@ fn relax_killed_at_random_moments_leaves_one_complete_result() {
                 recover(&out).unwrap();
                 assert!(hidden(&out).is_empty(), "{:?}", hidden(&out));
                 let names = std::fs::read_dir(&out).unwrap().flatten().map(|e| e.file_name().into_string().unwrap()).collect::<Vec<_>>();
-                assert!(names.iter().all(|n| !n.contains(".tmp.")), "{names:?}");
+                assert!(names.iter().all(|n| !n.contains(".tmp.") && !n.contains(ridgesim::io::TEMP_TAG)), "{names:?}");
             }
             1 => {
                 let o = ridgesim().args(["energy", "--json", "--mesh"]).arg(out.join("sheet.vtu")).output().unwrap();

@@ -189,8 +189,11 @@ fn a_killed_sweep_resumes_to_the_same_table() {
     let plan = Plan::read(SMOKE.as_ref()).unwrap();
     let last = case_hash(&plan.cases().unwrap()[n - 1].config);
     std::fs::create_dir_all(dir.join("cases").join(&last)).unwrap();
-    let stray = dir.join("cases").join(&last).join("sheet.vtu.tmp.12345");
+    let stray = dir.join("cases").join(&last).join(".sheet.vtu.ridgesim-tmp.4194305");
     std::fs::write(&stray, "partial").unwrap();
+    // A user's file that only looks like a temp file stays (issue 32).
+    let users = dir.join("cases").join(&last).join("notes.tmp.12345");
+    std::fs::write(&users, "mine").unwrap();
     let (partial_csv, partial) = untimed(&dir);
     assert!(partial.count(Status::Missing) >= 1 && partial.count(Status::Ok) >= 1, "{partial_csv}");
 
@@ -199,6 +202,8 @@ fn a_killed_sweep_resumes_to_the_same_table() {
     assert!(out.status.success(), "{err}");
     assert!(err.contains("finished earlier"), "the rerun skips finished cases: {err}");
     assert!(!stray.exists(), "stray temp files are removed");
+    assert!(users.exists(), "a user's file is not");
+    std::fs::remove_file(&users).unwrap();
     let (a, ta) = untimed(&whole);
     let (b, tb) = untimed(&dir);
     assert_eq!(a, b, "the tables agree bit for bit (but seconds)");
@@ -225,6 +230,31 @@ fn a_killed_sweep_resumes_to_the_same_table() {
     let json: Table = serde_json::from_str(&std::fs::read_to_string(table.with_extension("json")).unwrap()).unwrap();
     assert_eq!(json.rows.len(), n);
     assert!(std::fs::read_to_string(table.with_extension("csv")).unwrap().starts_with("index,hash,lambda,"));
+    // Issue 32: a case hash edited in study.json (here to lead out of the store) is refused by
+    // collect before anything is read, and a case directory that is a link out of the store is
+    // refused by the sweep before it writes there.
+    let index = whole.join("study.json");
+    let original = std::fs::read_to_string(&index).unwrap();
+    let outside = whole.join("outside");
+    std::fs::create_dir_all(&outside).unwrap();
+    std::fs::write(outside.join("summary.json"), "{}").unwrap();
+    std::fs::write(&index, original.replacen(&format!("\"{first}\""), "\"../../outside\"", 1)).unwrap();
+    let out = Command::new(BIN).args(["collect", whole.to_str().unwrap(), "--out", table.to_str().unwrap(), "--quiet"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("../../outside") && err.contains("edited"), "{err}");
+    std::fs::write(&index, &original).unwrap();
+    #[cfg(unix)]
+    {
+        let case = whole.join("cases").join(&first);
+        std::fs::remove_dir_all(&case).unwrap();
+        std::os::unix::fs::symlink(&outside, &case).unwrap();
+        let out = sweep(&[SMOKE, "--out", whole.to_str().unwrap(), "--threads", "1"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains("symbolic link"), "{err}");
+        assert_eq!(std::fs::read_dir(&outside).unwrap().count(), 1, "nothing written through the link");
+    }
     let _ = std::fs::remove_dir_all(&whole);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -405,8 +405,10 @@ fn write_atomic_leaves_no_temp_file() {
 
     // write_vtu goes through write_atomic as well.
     write_vtu(&dir.join("m.vtu"), &sample_mesh()).expect("write");
-    let leftovers =
-        std::fs::read_dir(&dir).unwrap().filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().contains(".tmp.")).count();
+    let leftovers = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().contains(ridgesim::io::TEMP_TAG))
+        .count();
     assert_eq!(leftovers, 0);
 
     // A missing file is an Io error that names the file.

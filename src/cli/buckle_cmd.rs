@@ -122,7 +122,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
         return Err(super::input("from", "a shell is made from the relaxed resting ridge: give --shell or --from, not both"));
     }
     let from = a.from.as_ref().map(|p| super::read_start("from", p, &a.ridge)).transpose()?;
-    // Also removes the temp files (`NAME.tmp.PID`) that a killed run left.
+    // Also removes the temp files (`.NAME.ridgesim-tmp.PID`) that a killed run left.
     super::prepare_output_dir(&a.out)?;
     // LoadRun adds the seeded imperfection of `load` to the start itself.
     let (mut ridge, from_q) = match from {

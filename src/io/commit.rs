@@ -18,7 +18,7 @@
 //! [`roll_forward`], by readers of a result directory), finishes what a killed commit left:
 //! a journal is rolled forward (the remaining renames done — each step is idempotent), a
 //! staging directory without a journal is removed (the old set was never touched), and stray
-//! temp files `NAME.tmp.<pid>` of processes that no longer run are removed.
+//! temp files `.NAME.ridgesim-tmp.<pid>` of processes that no longer run are removed.
 //!
 //! Whether the writer of a staging directory still runs is decided by an advisory lock
 //! (`flock`) that the writer holds on `.staging-<pid>-<n>/.lock` until it is done: the kernel
@@ -398,7 +398,7 @@ fn apply(out: &Path, staging: &Path, journal: &Journal, steps: &mut Steps) -> io
 
 /// Finish or undo what killed runs left in `dir` before writing into it: roll every journal
 /// of a dead writer forward, remove staging directories of dead writers that have no journal,
-/// and remove stray temp files `NAME.tmp.<pid>` in `dir` whose process no longer runs. A directory that does not exist needs nothing.
+/// and remove stray temp files `.NAME.ridgesim-tmp.<pid>` in `dir` whose process no longer runs. A directory that does not exist needs nothing.
 pub fn recover(dir: &Path) -> io::Result<Recovery> {
     recover_as(dir, true)
 }
@@ -469,10 +469,8 @@ fn recover_as(dir: &Path, clean: bool) -> io::Result<Recovery> {
     // Temp files: only in `dir` itself (what goes into folders is staged; a folder of an
     // earlier ridgesim with stray temp files goes whole when a commit replaces it).
     for name in &names {
-        let Some(pid) = temp_pid(name) else { continue };
-        let path = dir.join(name);
-        if fs::symlink_metadata(&path).is_ok_and(|m| m.is_file()) && !pid_alive(pid) {
-            match fs::remove_file(&path) {
+        if is_stale_temp(dir, name) {
+            match fs::remove_file(dir.join(name)) {
                 Ok(()) => r.temp_removed += 1,
                 Err(e) if e.kind() == io::ErrorKind::NotFound => {}
                 Err(e) => return Err(e),
@@ -482,11 +480,18 @@ fn recover_as(dir: &Path, clean: bool) -> io::Result<Recovery> {
     Ok(r)
 }
 
-/// The pid of a temp file of [`super::write_atomic`] (`NAME.tmp.<pid>`) or of the write probe
-/// of the CLI (`.ridgesim-write-test.<pid>`).
+/// Whether `name` in `dir` is a temp file of [`super::write_atomic`] or of the CLI's write probe
+/// whose process no longer runs: a regular file (not a link), named as only ridgesim names
+/// them. The study store's case directories are cleaned with it too.
+pub fn is_stale_temp(dir: &Path, name: &str) -> bool {
+    temp_pid(name).is_some_and(|pid| fs::symlink_metadata(dir.join(name)).is_ok_and(|m| m.is_file()) && !pid_alive(pid))
+}
+
+/// The pid of a temp file of [`super::write_atomic`] (`.NAME.ridgesim-tmp.<pid>`) or of the
+/// write probe of the CLI (`.ridgesim-write-test.<pid>`).
 fn temp_pid(name: &str) -> Option<u32> {
-    let digits = match name.rsplit_once(".tmp.") {
-        Some((stem, d)) if !stem.is_empty() => d,
+    let digits = match name.rsplit_once(super::TEMP_TAG) {
+        Some((stem, d)) if stem.len() > 1 && stem.starts_with('.') => d,
         _ => name.strip_prefix(".ridgesim-write-test.")?,
     };
     if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {

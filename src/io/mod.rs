@@ -68,9 +68,23 @@ pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), crat
     write_atomic(path, text.as_bytes()).map_err(|e| crate::Error::io(path, e))
 }
 
+/// The tag of [`write_atomic`]'s temp files, `.NAME.ridgesim-tmp.<pid>`: hidden, and named so
+/// that recovery removes only what ridgesim made (a user's `data.tmp.123` is never touched).
+pub const TEMP_TAG: &str = ".ridgesim-tmp.";
+
+/// The temp file [`write_atomic`] writes `file_name` through, for this process.
+pub fn temp_name(file_name: &std::ffi::OsStr) -> std::ffi::OsString {
+    let mut tmp = std::ffi::OsString::from(".");
+    tmp.push(file_name);
+    tmp.push(format!("{TEMP_TAG}{}", std::process::id()));
+    tmp
+}
+
 /// Write bytes atomically: write to a temp file in the same directory
-/// (`name.tmp.<pid>`), fsync, then rename over the target. Creates the parent
-/// directory if missing.
+/// (`.name.ridgesim-tmp.<pid>`, [`temp_name`]), fsync, then rename over the target. Creates the
+/// parent directory if missing. The temp file is created new (a leftover of the same name, of
+/// a dead process that had this pid, is removed first), so a symlink planted there is never
+/// written through.
 ///
 /// Readers of `path` see either the old contents or the complete new contents,
 /// never a partial file. On failure the temp file is removed (best effort).
@@ -86,12 +100,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     };
     fs::create_dir_all(dir)?;
 
-    let mut tmp_name = file_name.to_os_string();
-    tmp_name.push(format!(".tmp.{}", std::process::id()));
-    let tmp = dir.join(tmp_name);
+    let tmp = dir.join(temp_name(file_name));
 
     let result = (|| {
-        let mut file = File::create(&tmp)?;
+        if fs::symlink_metadata(&tmp).is_ok() {
+            fs::remove_file(&tmp)?;
+        }
+        let mut file = fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?;
         file.write_all(bytes)?;
         file.sync_all()?;
         drop(file);

@@ -66,7 +66,7 @@ pub struct SweepReport {
 /// cases (same configuration, `summary.json` present) are skipped, the others computed in the
 /// plan's order, each with its summary written last so that a killed run loses at most the case
 /// in progress. Before any computation: the plan is validated, every case directory of this
-/// shard is checked against its configuration and cleaned of stray `*.tmp.*` files, and
+/// shard is checked against its configuration and cleaned of stray temp files of its own, and
 /// `study.json` (and `plan_text` as `plan.toml`) is written. A case that fails is recorded and the sweep goes on; an I/O failure stops it.
 pub fn sweep(
     plan: &Plan,

@@ -11,8 +11,8 @@
 //! DIR/cases/<hash>/error.json     a case that failed (recomputed on the next run)
 //! ```
 //!
-//! Every file is written atomically (`name.tmp.<pid>`, then renamed), so a run killed at any
-//! moment leaves complete files and at most stray `*.tmp.*` files in the directory of the case in
+//! Every file is written atomically (`.name.ridgesim-tmp.<pid>`, then renamed), so a run killed at any
+//! moment leaves complete files and at most stray temp files of ridgesim in the directory of the case in
 //! progress; those are removed when a run of that case's shard starts.
 
 use super::plan::{Case, CaseConfig};
@@ -162,23 +162,62 @@ impl Store {
         Ok(index)
     }
 
-    /// Read `study.json`.
+    /// Read `study.json`. Every case's hash must be the hash of its configuration: the case
+    /// directories are named by it, so an edited hash (`../../outside`) would lead the readers
+    /// out of the store.
     pub fn read_index(&self) -> Result<StudyIndex, crate::Error> {
         let p = self.index_path();
-        read_json(&p)?.ok_or_else(|| {
+        let index: StudyIndex = read_json(&p)?.ok_or_else(|| {
             InputError::new(
                 "dir",
                 format!("{} has no study.json: not a study store (run `ridgesim sweep` into it first)", self.dir.display()),
             )
-            .into()
-        })
+        })?;
+        for case in &index.cases {
+            let expected = case_hash(&case.config);
+            if case.hash != expected {
+                return Err(InputError::new(
+                    "dir",
+                    format!(
+                        "{}: case {} has hash {:?}, not its configuration's {expected}; the index was edited (rerun `ridgesim sweep` to rewrite it)",
+                        p.display(),
+                        case.index,
+                        case.hash.chars().take(80).collect::<String>()
+                    ),
+                )
+                .into());
+            }
+        }
+        Ok(index)
+    }
+
+    /// Refuse a case directory (or the store's `cases/`) that is a symbolic link: the store
+    /// writes and reads only inside itself.
+    fn own_dir(&self, hash: &str) -> Result<PathBuf, crate::Error> {
+        if hash.len() != HASH_DIGITS || !hash.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return Err(InputError::new("dir", format!("{hash:?} is not a case hash ({HASH_DIGITS} hex digits)")).into());
+        }
+        let dir = self.case_dir(hash);
+        for d in [self.dir.join("cases"), dir.clone()] {
+            if std::fs::symlink_metadata(&d).is_ok_and(|m| m.file_type().is_symlink()) {
+                return Err(InputError::new(
+                    "dir",
+                    format!(
+                        "{} is a symbolic link; a study store writes and reads only its own directories (replace it by a directory)",
+                        d.display()
+                    ),
+                )
+                .into());
+            }
+        }
+        Ok(dir)
     }
 
     /// Make the case's directory ready to compute into: check that a `case.json` there is this
     /// configuration (else refuse: the directory belongs to another case), remove stray
-    /// `*.tmp.*` files and an old `error.json`, and write `case.json`.
+    /// temp files of ridgesim ([`Store::clean_tmp`]) and an old `error.json`, and write `case.json`.
     pub fn prepare(&self, hash: &str, config: &CaseConfig) -> Result<PathBuf, crate::Error> {
-        let dir = self.case_dir(hash);
+        let dir = self.own_dir(hash)?;
         self.check(hash, config)?;
         std::fs::create_dir_all(&dir).map_err(io(&dir))?;
         self.clean_tmp(hash)?;
@@ -192,7 +231,7 @@ impl Store {
 
     /// Refuse a case directory whose `case.json` is another configuration than `config`.
     pub fn check(&self, hash: &str, config: &CaseConfig) -> Result<(), crate::Error> {
-        let path = self.case_dir(hash).join("case.json");
+        let path = self.own_dir(hash)?.join("case.json");
         let Some(existing) = read_json::<serde_json::Value>(&path)? else { return Ok(()) };
         let expected = serde_json::to_value(CaseFile { hash: hash.into(), config: config.clone() }).unwrap_or_default();
         if existing != expected {
@@ -208,9 +247,10 @@ impl Store {
         Ok(())
     }
 
-    /// Remove stray temp files (`*.tmp.*`) of interrupted writes in a case's directory.
+    /// Remove stray temp files of interrupted writes in a case's directory: only ridgesim's
+    /// own, of processes that no longer run ([`crate::io::commit::is_stale_temp`]).
     pub fn clean_tmp(&self, hash: &str) -> Result<usize, crate::Error> {
-        let dir = self.case_dir(hash);
+        let dir = self.own_dir(hash)?;
         let entries = match std::fs::read_dir(&dir) {
             Ok(e) => e,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
@@ -219,7 +259,7 @@ impl Store {
         let mut n = 0;
         for entry in entries {
             let entry = entry.map_err(io(&dir))?;
-            if entry.file_name().to_string_lossy().contains(".tmp.") {
+            if entry.file_name().to_str().is_some_and(|name| crate::io::commit::is_stale_temp(&dir, name)) {
                 std::fs::remove_file(entry.path()).map_err(io(&dir))?;
                 n += 1;
             }
@@ -230,7 +270,7 @@ impl Store {
     /// What the store holds for the case (a `case.json` of another configuration is an error).
     pub fn state(&self, hash: &str, config: &CaseConfig) -> Result<CaseState, crate::Error> {
         self.check(hash, config)?;
-        let dir = self.case_dir(hash);
+        let dir = self.own_dir(hash)?;
         if dir.join("summary.json").is_file() {
             return Ok(CaseState::Finished);
         }
@@ -248,6 +288,6 @@ impl Store {
 
     /// The case's `summary.json` as JSON (None while it is not finished).
     pub fn summary(&self, hash: &str) -> Result<Option<serde_json::Value>, crate::Error> {
-        read_json(&self.case_dir(hash).join("summary.json"))
+        read_json(&self.own_dir(hash)?.join("summary.json"))
     }
 }
