@@ -63,8 +63,59 @@ fn expected(v: &str) -> BTreeMap<String, String> {
     stage(&d, v).commit().unwrap();
     let t = tree(&d);
     std::fs::remove_dir_all(&d).unwrap();
-    assert!(t.len() == 6, "{t:?}");
+    // Five files and the marker of the committed directory.
+    assert!(t.len() == 7 && t.get("sheet_npy/.ridgesim").is_some_and(|m| m.is_empty()), "{t:?}");
     t
+}
+
+#[test]
+fn a_commit_never_replaces_or_removes_what_ridgesim_did_not_make() {
+    // Issue 32: a user's folder named like a result file (out/sheet.vtu/) was deleted by the next
+    // run; a planted journal made even a reader delete notes.txt; any .staging-* folder went.
+    let out = tmp("foreign");
+    std::fs::create_dir_all(out.join("sheet.vtu")).unwrap();
+    std::fs::write(out.join("sheet.vtu").join("mine.txt"), "mine").unwrap();
+    let e = stage(&out, "1").commit().unwrap_err();
+    assert!(e.to_string().contains("sheet.vtu") && e.to_string().contains("did not make"), "{e}");
+    assert!(out.join("sheet.vtu/mine.txt").is_file() && !out.join("summary.json").exists() && hidden(&out).is_empty());
+    std::fs::remove_dir_all(out.join("sheet.vtu")).unwrap();
+    // A directory named like one the set writes, but without the marker: refused too; with it
+    // (an earlier commit's), replaced.
+    std::fs::create_dir_all(out.join("sheet_npy")).unwrap();
+    std::fs::write(out.join("sheet_npy").join("data.npy"), "mine").unwrap();
+    assert!(stage(&out, "1").commit().is_err());
+    assert!(out.join("sheet_npy/data.npy").is_file());
+    std::fs::remove_dir_all(out.join("sheet_npy")).unwrap();
+    stage(&out, "1").commit().unwrap();
+    stage(&out, "2").commit().unwrap();
+    assert_eq!(tree(&out), expected("2"));
+    // A superseded directory goes only with the marker: a user's folder of that name stays.
+    std::fs::create_dir_all(out.join("old_npy")).unwrap();
+    let mut set = stage(&out, "3");
+    set.remove("old_npy").unwrap();
+    set.remove("sheet_npy").unwrap(); // staged again, so it stays
+    set.commit().unwrap();
+    assert!(out.join("old_npy").is_dir());
+    std::fs::remove_dir_all(out.join("old_npy")).unwrap();
+    // A planted journal whose staging directory does not exist (or has no lock) does nothing.
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let planted = r#"{"ridgesim_commit":1,"staging":".staging-4194305-0","entries":[],"remove":["notes.txt"]}"#;
+    std::fs::write(out.join(".commit-4194305-0.json"), planted).unwrap();
+    let r = recover(&out).unwrap();
+    assert_eq!(r.rolled_forward, 0, "{r:?}");
+    assert!(out.join("notes.txt").is_file());
+    std::fs::create_dir_all(out.join(".staging-4194305-0")).unwrap();
+    std::fs::write(out.join(".staging-4194305-0/keep.txt"), "mine").unwrap();
+    let r = recover(&out).unwrap();
+    assert_eq!((r.rolled_forward, r.staging_removed), (0, 0), "{r:?}");
+    assert!(out.join("notes.txt").is_file() && out.join(".staging-4194305-0/keep.txt").is_file());
+    // A staging folder ridgesim left empty as it was killed starting goes.
+    std::fs::remove_file(out.join(".commit-4194305-0.json")).unwrap();
+    std::fs::create_dir_all(out.join(".staging-4194305-1")).unwrap();
+    let r = recover(&out).unwrap();
+    assert_eq!(r.staging_removed, 1, "{r:?}");
+    assert!(!out.join(".staging-4194305-1").exists() && out.join(".staging-4194305-0/keep.txt").is_file());
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]

@@ -42,6 +42,10 @@ pub const STAGING_PREFIX: &str = ".staging-";
 pub const JOURNAL_PREFIX: &str = ".commit-";
 /// The lock file inside a staging directory.
 const LOCK: &str = ".lock";
+/// The marker file in every directory a result set commits (`NAME_npy/`, a `.pvd` series'
+/// folder, `figures/`): a directory of OUT is replaced or removed by a commit only when it has
+/// one — a user's directory, even one named like a result, is never touched.
+pub const DIR_MARKER: &str = ".ridgesim";
 /// Where a staging directory keeps what its commit moved aside or removed.
 const REPLACED: &str = ".replaced";
 /// Version of the journal format.
@@ -284,7 +288,18 @@ impl ResultSet {
     fn commit_steps(mut self, limit: Option<usize>) -> io::Result<bool> {
         let mut steps = Steps { done: 0, limit };
         let entries = self.entries();
-        let remove: Vec<String> = self.remove.iter().filter(|n| !self.entries.contains(n)).cloned().collect();
+        // Before the commit point, so that a refusal leaves OUT as it was: mark the staged
+        // directories as ridgesim's, and refuse to replace what ridgesim did not make.
+        for name in &entries {
+            let staged_dir = fs::symlink_metadata(self.staging.join(name))?.is_dir();
+            if staged_dir {
+                File::create(self.staging.join(name).join(DIR_MARKER))?;
+            }
+            check_target(&self.out, name, staged_dir)?;
+        }
+        // Superseded entries go only when they are ridgesim's (a directory with its marker).
+        let remove: Vec<String> =
+            self.remove.iter().filter(|n| !self.entries.contains(n) && removable(&self.out.join(n))).cloned().collect();
         let staging_name = self.staging.file_name().and_then(OsStr::to_str).unwrap_or_default().to_string();
         let journal = Journal { ridgesim_commit: JOURNAL_VERSION, staging: staging_name, entries, remove };
         sync_tree(&self.staging)?;
@@ -336,6 +351,36 @@ impl Steps {
         }
         self.done += 1;
         true
+    }
+}
+
+/// Refuse to commit `name` over an entry of `out` that ridgesim did not make: a directory
+/// where a file is staged, or any directory without [`DIR_MARKER`] (issue 32: a user's folder
+/// `out/sheet.vtu/` was deleted by the next `relax --out out`), or a file where a directory is
+/// staged. A file over a file is the ordinary replacement of an earlier result.
+fn check_target(out: &Path, name: &str, staged_dir: bool) -> io::Result<()> {
+    let target = out.join(name);
+    let Ok(m) = fs::symlink_metadata(&target) else { return Ok(()) };
+    let refuse = |what: &str| {
+        Err(io::Error::new(
+            io::ErrorKind::AlreadyExists,
+            format!("{} is {what} that ridgesim did not make; move it away and rerun (nothing was written)", target.display()),
+        ))
+    };
+    match (m.is_dir(), staged_dir) {
+        (true, false) => refuse("a directory where this run writes a file,"),
+        (true, true) if !target.join(DIR_MARKER).is_file() => refuse("a directory without ridgesim's marker (.ridgesim),"),
+        (false, true) => refuse("a file where this run writes a directory,"),
+        _ => Ok(()),
+    }
+}
+
+/// Whether a superseded entry may be removed by a commit: a file, or a directory with
+/// [`DIR_MARKER`].
+fn removable(path: &Path) -> bool {
+    match fs::symlink_metadata(path) {
+        Ok(m) if m.is_dir() => path.join(DIR_MARKER).is_file(),
+        _ => true,
     }
 }
 
@@ -437,6 +482,12 @@ fn recover_as(dir: &Path, clean: bool) -> io::Result<Recovery> {
             .map_err(|e| invalid(format!("{}: not a ridgesim commit journal ({e}); remove it by hand", path.display())))?;
         check_journal(&journal).map_err(|m| invalid(format!("{}: {m}", path.display())))?;
         let staging = dir.join(&journal.staging);
+        // Every commit's staging directory holds its lock file until the journal is gone: a
+        // journal without one is not a ridgesim commit (a planted one could name any file in
+        // `remove`) and is left alone.
+        if !fs::symlink_metadata(staging.join(LOCK)).is_ok_and(|m| m.is_file()) {
+            continue;
+        }
         let Some(_lock) = claim(&staging, parse_pid(&journal.staging)) else { continue }; // its writer runs
         apply(dir, &staging, &journal, &mut Steps { done: 0, limit: None })?;
         sync_dir(dir);
@@ -459,6 +510,13 @@ fn recover_as(dir: &Path, clean: bool) -> io::Result<Recovery> {
         // A staging directory whose journal exists belongs to a running commit (handled above).
         let journal = format!("{JOURNAL_PREFIX}{}.json", &name[STAGING_PREFIX.len()..]);
         if dir.join(journal).exists() {
+            continue;
+        }
+        // Only ridgesim's: one that holds its lock file, or one left empty (or with only the
+        // lock about to be renamed) by a writer killed as it began.
+        let ours = staging.join(LOCK).is_file()
+            || fs::read_dir(&staging).is_ok_and(|mut l| l.all(|e| e.is_ok_and(|e| e.file_name() == ".lock-new")));
+        if !ours {
             continue;
         }
         if let Some(_lock) = claim(&staging, parse_pid(name)) {
