@@ -364,3 +364,35 @@ fn buckle_commits_its_states_series_and_tables_together_and_drops_what_a_rerun_d
     assert_eq!(names, want);
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn a_second_run_into_a_busy_output_directory_is_refused() {
+    // Issue 32: two runs into one --out raced silently. The first holds DIR/.ridgesim.lock for
+    // its whole run; a second is refused with exit 2 before it computes or writes anything.
+    let out = tmp("busy");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = out.to_str().unwrap();
+    let mut first = ridgesim().args(["relax", "--lambda", "1e-4", "--quiet", "--threads", "1", "--out", o]).spawn().unwrap();
+    let lock = out.join(".ridgesim.lock");
+    let start = Instant::now();
+    while !lock.exists() && start.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(lock.exists(), "the first run never took its lock");
+    let second = ridgesim().args(["mesh", "--lambda", "1e-2", "--resolution", "1", "--out", o]).output().unwrap();
+    let running = first.try_wait().unwrap().is_none();
+    if running {
+        let err = String::from_utf8_lossy(&second.stderr);
+        assert_eq!(second.status.code(), Some(2), "{err}");
+        assert!(err.contains("another ridgesim run") && err.lines().count() == 1, "{err}");
+        assert!(!out.join("mesh.vtu").exists());
+    } else {
+        eprintln!("note: the first run finished before the second started");
+    }
+    assert!(first.wait().unwrap().success());
+    assert!(out.join("summary.json").is_file());
+    // Once it is done the directory is free again.
+    let third = ridgesim().args(["mesh", "--lambda", "1e-2", "--resolution", "1", "--out", o]).output().unwrap();
+    assert!(third.status.success(), "{}", String::from_utf8_lossy(&third.stderr));
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -123,7 +123,7 @@ pub fn run(a: BuckleArgs) -> Result<(), CliError> {
     }
     let from = a.from.as_ref().map(|p| super::read_start("from", p, &a.ridge)).transpose()?;
     // Also removes the temp files (`.NAME.ridgesim-tmp.PID`) that a killed run left.
-    super::prepare_output_dir(&a.out)?;
+    let _output_lock = super::prepare_output_dir(&a.out)?;
     // LoadRun adds the seeded imperfection of `load` to the start itself.
     let (mut ridge, from_q) = match from {
         Some((ridge, q)) => (ridge, Some(q)),

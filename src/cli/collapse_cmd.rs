@@ -51,7 +51,7 @@ pub fn run(a: CollapseArgs) -> Result<(), CliError> {
     }
     crate::error::in_range("v-min", a.v_min, 0.0, 100.0)?;
     crate::error::in_range("v-max", a.v_max, a.v_min + 1e-3, 100.0)?;
-    super::prepare_output_dir(&a.out)?;
+    let _output_lock = super::prepare_output_dir(&a.out)?;
     let show = !a.quiet && !a.json;
     let mut on_run = |r: &CollapseRun| {
         if show {

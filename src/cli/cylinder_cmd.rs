@@ -83,7 +83,7 @@ pub fn run(a: CylinderArgs) -> Result<(), CliError> {
         triangulation: a.triangulation,
     };
     config.validate()?;
-    super::prepare_output_dir(&a.out)?;
+    let _output_lock = super::prepare_output_dir(&a.out)?;
     let show = super::show_progress(a.quiet, a.json);
     let threads = a.threads.count();
     let mut rows: Vec<BranchPoint> = Vec::new();

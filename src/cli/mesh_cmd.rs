@@ -55,7 +55,7 @@ struct MeshSummary {
 pub fn run(a: MeshArgs) -> Result<(), CliError> {
     let config = a.ridge.config()?;
     if let Some(out) = &a.out {
-        super::prepare_output_dir(out)?;
+        let _output_lock = super::prepare_output_dir(out)?;
     }
     let ridge = config.build()?;
     let (sheet, mesh) = (&ridge.model.sheet(), &ridge.mesh);

@@ -153,7 +153,7 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
     if !a.fractions.is_empty() || a.states.is_some() {
         return Err(InputError::new("track", "--states and --fractions need --track").into());
     }
-    super::prepare_output_dir(&a.out)?;
+    let _output_lock = super::prepare_output_dir(&a.out)?;
     let mut ridge = config.build()?;
     check_mesh(&ridge, &settings)?;
     let show = !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
@@ -204,7 +204,7 @@ pub fn run(a: ModesArgs) -> Result<(), CliError> {
 /// of Δ_c, the tracked modes; modes_track.csv and summary.json committed together.
 fn run_track(a: ModesArgs, config: crate::config::RidgeConfig, load_settings: LoadSettings, modes: ModeSettings) -> Result<(), CliError> {
     let (fractions, settings) = track_settings(&a, modes)?;
-    super::prepare_output_dir(&a.out)?;
+    let _output_lock = super::prepare_output_dir(&a.out)?;
     let mut ridge = config.build()?;
     check_mesh(&ridge, &settings.modes)?;
     let show = !a.quiet && !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr());

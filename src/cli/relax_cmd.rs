@@ -130,7 +130,7 @@ pub fn run(a: RelaxArgs) -> Result<(), CliError> {
         return run_sweep(&a, config, relaxation);
     }
     let start = a.from.as_ref().map(|p| super::read_start("from", p, &a.ridge)).transpose()?;
-    super::prepare_output_dir(&a.out)?;
+    let _output_lock = super::prepare_output_dir(&a.out)?;
     let (ridge, q0) = match start {
         Some((ridge, q0)) => (ridge, Some(q0)),
         None => (config.build()?, None),
@@ -191,7 +191,7 @@ fn print_relax(s: &RelaxSummary, out: &std::path::Path) {
 fn run_sweep(a: &RelaxArgs, base: crate::config::RidgeConfig, relaxation: Relaxation) -> Result<(), CliError> {
     let lambdas = a.lambdas.clone().unwrap_or(DEFAULT_LAMBDAS.to_vec());
     crate::error::list("lambdas", &lambdas, |l| crate::config::RidgeConfig { lambda: l, ..base }.validate().map(|_| l))?;
-    super::prepare_output_dir(&a.out)?;
+    let _output_lock = super::prepare_output_dir(&a.out)?;
     let json_path = a.out.join("sweep.json");
     let earlier: Option<SweepSummary> = if a.resume { read_earlier(&json_path)? } else { None };
     let show = !a.quiet && !a.json;

@@ -724,11 +724,14 @@ mod tests {
 
     #[test]
     fn names() {
-        assert_eq!(temp_pid("sheet.vtu.tmp.123"), Some(123));
+        assert_eq!(temp_pid(".sheet.vtu.ridgesim-tmp.123"), Some(123));
         assert_eq!(temp_pid(".ridgesim-write-test.77"), Some(77));
-        assert_eq!(temp_pid("sheet.vtu.tmp."), None);
-        assert_eq!(temp_pid("a.tmp.12x"), None);
-        assert_eq!(temp_pid(".tmp.5"), None);
+        assert_eq!(temp_pid(".sheet.vtu.ridgesim-tmp."), None);
+        assert_eq!(temp_pid(".a.ridgesim-tmp.12x"), None);
+        assert_eq!(temp_pid(".ridgesim-tmp.5"), None);
+        // A user's names, and the temp names of ridgesim before 0.3.3, are not ridgesim's.
+        assert_eq!(temp_pid("sheet.vtu.tmp.123"), None);
+        assert_eq!(temp_pid("sheet.vtu.ridgesim-tmp.123"), None);
         assert_eq!(parse_journal_name(".commit-12-3.json"), Some((12, 3)));
         assert_eq!(parse_journal_name(".commit-12.json"), None);
         assert_eq!(parse_pid(".staging-12-3"), Some(12));
