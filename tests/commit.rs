@@ -367,18 +367,15 @@ fn buckle_commits_its_states_series_and_tables_together_and_drops_what_a_rerun_d
 
 #[test]
 fn a_second_run_into_a_busy_output_directory_is_refused() {
-    // Issue 32: two runs into one --out raced silently. The first holds DIR/.ridgesim.lock for
-    // its whole run; a second is refused with exit 2 before it computes or writes anything.
+    // Issue 32: two runs into one --out raced silently. The first holds a lock on DIR for its
+    // whole run; a second is refused with exit 2 before it computes or writes anything.
     let out = tmp("busy");
     let _ = std::fs::remove_dir_all(&out);
     let o = out.to_str().unwrap();
     let mut first = ridgesim().args(["relax", "--lambda", "1e-4", "--quiet", "--threads", "1", "--out", o]).spawn().unwrap();
-    let lock = out.join(".ridgesim.lock");
-    let start = Instant::now();
-    while !lock.exists() && start.elapsed() < Duration::from_secs(30) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(lock.exists(), "the first run never took its lock");
+    // (Probing the lock from here could refuse the first run itself: wait instead; the
+    // relaxation takes seconds, its lock is taken in its first milliseconds.)
+    std::thread::sleep(Duration::from_millis(700));
     let second = ridgesim().args(["mesh", "--lambda", "1e-2", "--resolution", "1", "--out", o]).output().unwrap();
     let running = first.try_wait().unwrap().is_none();
     if running {

@@ -289,12 +289,12 @@ pub fn check_output_dir(dir: &std::path::Path) -> Result<(), CliError> {
 /// so that this run starts from one complete result set. Every command that writes into an
 /// output directory calls this before computing.
 ///
-/// The returned lock (`DIR/.ridgesim.lock`, an advisory `flock`) is held for the whole run: a
-/// second command writing into the same directory meanwhile is refused (exit 2) instead of
-/// racing it.
+/// The returned lock (an advisory `flock` on DIR itself, [`crate::io::lock_directory`]) is held
+/// for the whole run: a second command writing into the same directory meanwhile is refused
+/// (exit 2) instead of racing it.
 pub fn prepare_output_dir(dir: &std::path::Path) -> Result<crate::io::DirLock, CliError> {
     check_output_dir(dir)?;
-    let lock = crate::io::lock_dir(dir, OUTPUT_LOCK).map_err(|e| crate::Error::io(dir, e))?.ok_or_else(|| {
+    let lock = crate::io::lock_directory(dir).map_err(|e| crate::Error::io(dir, e))?.ok_or_else(|| {
         input("out", format!("{} is being written by another ridgesim run; wait for it to finish or choose another --out", dir.display()))
     })?;
     let r = crate::io::recover(dir).map_err(|e| crate::Error::io(dir, e))?;
@@ -304,8 +304,6 @@ pub fn prepare_output_dir(dir: &std::path::Path) -> Result<crate::io::DirLock, C
     Ok(lock)
 }
 
-/// The lock file of an output directory ([`prepare_output_dir`]).
-pub const OUTPUT_LOCK: &str = ".ridgesim.lock";
 
 /// Start the result set of this run in `dir` ([`crate::io::ResultSet`]).
 pub fn begin(dir: &std::path::Path) -> Result<crate::io::ResultSet, CliError> {

@@ -89,13 +89,14 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
         if a.quiet {
             return;
         }
-        let skipped = matches!(e, CaseEvent::Skipped(_));
+        let skipped = matches!(e, CaseEvent::Skipped(_) | CaseEvent::Busy(..));
         let line = match e {
             CaseEvent::Skipped(r) => format!("[{}/{}] {} finished earlier: {}", p.done, p.total, case_label(r), outcome(r)),
             CaseEvent::Computed(r) => {
                 format!("[{}/{}] {} {} ({:.2} s)", p.done, p.total, case_label(r), outcome(r), r.seconds.unwrap_or(0.0))
             }
             CaseEvent::Failed(c, hash, err) => format!("[{}/{}] case {} {hash} FAILED: {err}", p.done, p.total, c.index),
+            CaseEvent::Busy(c, hash) => format!("[{}/{}] case {} {hash} is being computed by another sweep: left to it", p.done, p.total, c.index),
         };
         if tty {
             if skipped {
@@ -137,13 +138,14 @@ fn outcome(r: &Row) -> String {
 fn finish(a: &SweepArgs, r: &SweepReport) -> Result<(), CliError> {
     if !a.quiet {
         eprintln!(
-            "{} of {} cases in this shard: {} computed, {} finished earlier, {} failed, {} not results; `ridgesim collect {}` merges the table",
+            "{} of {} cases in this shard: {} computed, {} finished earlier, {} failed, {} not results{}; `ridgesim collect {}` merges the table",
             r.in_shard,
             r.cases,
             r.computed,
             r.skipped,
             r.failed,
             r.not_result,
+            if r.busy > 0 { format!(", {} left to another sweep computing them", r.busy) } else { String::new() },
             a.out.display()
         );
     }

@@ -630,6 +630,19 @@ pub struct DirLock {
     _file: File,
 }
 
+/// Lock the directory `dir` itself (created if missing) for one writer at a time, an advisory
+/// `flock` on the directory, so that nothing is written into it: `Ok(None)` when another
+/// process holds it. Released when dropped or when the process dies. Where flock is
+/// unsupported the lock is granted (best effort).
+pub fn lock_directory(dir: &Path) -> io::Result<Option<DirLock>> {
+    fs::create_dir_all(dir)?;
+    let file = File::open(dir)?;
+    Ok(match try_lock(&file) {
+        Lock::Busy => None,
+        Lock::Acquired | Lock::Unsupported => Some(DirLock { _file: file }),
+    })
+}
+
 /// Take the lock `DIR/NAME` for one writer at a time: `Ok(None)` when another process holds it.
 /// Where flock is unsupported the lock is granted (best effort, as for staging directories).
 pub fn lock_dir(dir: &Path, name: &str) -> io::Result<Option<DirLock>> {

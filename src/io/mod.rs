@@ -10,7 +10,7 @@ pub mod state;
 pub mod table;
 pub mod vtu;
 
-pub use commit::{DirLock, Recovery, ResultSet, lock_dir, recover, roll_forward};
+pub use commit::{DirLock, Recovery, ResultSet, lock_dir, lock_directory, recover, roll_forward};
 
 use std::fs::{self, File};
 use std::io::{self, Write};

@@ -43,6 +43,8 @@ pub enum CaseEvent<'a> {
     Computed(&'a Row),
     /// The computation failed (recorded in `error.json`).
     Failed(&'a Case, &'a str, &'a crate::Error),
+    /// Another sweep holds the case's lock (it is computing it now): left to that one.
+    Busy(&'a Case, &'a str),
 }
 
 /// What a sweep did.
@@ -60,6 +62,8 @@ pub struct SweepReport {
     pub not_result: usize,
     /// Failed.
     pub failed: usize,
+    /// Left to another sweep that was computing them ([`CaseEvent::Busy`]).
+    pub busy: usize,
 }
 
 /// Run this shard's cases of `plan` into `store`, with `threads` threads per case: finished
@@ -90,6 +94,13 @@ pub fn sweep(
     let mut report = SweepReport { cases: cases.len(), in_shard: mine.len(), ..Default::default() };
     for (k, (case, hash)) in mine.iter().enumerate() {
         let progress = Progress { done: k + 1, total: mine.len() };
+        // One sweep per case at a time: two sweeps of one plan into one store share the work
+        // instead of computing (and committing) the same case together.
+        let Some(_case_lock) = store.lock_case(hash)? else {
+            report.busy += 1;
+            on_case(progress, CaseEvent::Busy(case, hash));
+            continue;
+        };
         if store.state(hash, &case.config)? == CaseState::Finished {
             let row = table::row(store, case.index, hash, &case.config)?;
             report.skipped += 1;

@@ -191,6 +191,13 @@ impl Store {
         Ok(index)
     }
 
+    /// The case's lock (an advisory `flock` on its directory, [`crate::io::lock_directory`]),
+    /// held while a sweep computes it; None while another process holds it.
+    pub fn lock_case(&self, hash: &str) -> Result<Option<crate::io::DirLock>, crate::Error> {
+        let dir = self.own_dir(hash)?;
+        crate::io::lock_directory(&dir).map_err(io(&dir))
+    }
+
     /// Refuse a case directory (or the store's `cases/`) that is a symbolic link: the store
     /// writes and reads only inside itself.
     fn own_dir(&self, hash: &str) -> Result<PathBuf, crate::Error> {
