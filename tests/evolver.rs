@@ -180,6 +180,12 @@ fn evolver_stretching_of_a_uniformly_scaled_state_equals_ridgesims() {
         let fe = dir.join("scaled.fe");
         std::fs::write(&fe, evolver_datafile(&r, &q)).unwrap();
         let Some((stretch, bend)) = evolver_energies(&fe) else {
+            // CI installs Evolver and sets RIDGESIM_REQUIRE_EVOLVER, so there the cross-check
+            // cannot be skipped silently (issue 37).
+            assert!(
+                std::env::var_os("RIDGESIM_REQUIRE_EVOLVER").is_none(),
+                "RIDGESIM_REQUIRE_EVOLVER is set but `evolver` is not installed"
+            );
             println!("note: `evolver` is not installed (apt-get install evolver-nox); skipping the Evolver cross-check");
             return;
         };
@@ -188,6 +194,8 @@ fn evolver_stretching_of_a_uniformly_scaled_state_equals_ridgesims() {
             "dihedral {dihedral}: stretching ridgesim {:.12e} Evolver {stretch:.12e} (rel {rel:.1e}); bending ridgesim {:.6e} Evolver {bend:.6e}",
             e.stretching, e.bending
         );
-        assert!(rel < 1e-6, "stretching: ridgesim {} vs Evolver {stretch}", e.stretching);
+        // Measured 7.5e-15 (90°) and 5.3e-15 (120°) with Debian's evolver-nox 2.70: the same
+        // sums in another order; 1e-12 leaves room for other platforms, not for another formula.
+        assert!(rel < 1e-12, "stretching: ridgesim {} vs Evolver {stretch} (rel {rel:e})", e.stretching);
     }
 }

@@ -304,7 +304,6 @@ pub fn prepare_output_dir(dir: &std::path::Path) -> Result<crate::io::DirLock, C
     Ok(lock)
 }
 
-
 /// Start the result set of this run in `dir` ([`crate::io::ResultSet`]).
 pub fn begin(dir: &std::path::Path) -> Result<crate::io::ResultSet, CliError> {
     crate::io::ResultSet::begin(dir).map_err(|e| crate::Error::io(dir, e))

@@ -96,7 +96,9 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
                 format!("[{}/{}] {} {} ({:.2} s)", p.done, p.total, case_label(r), outcome(r), r.seconds.unwrap_or(0.0))
             }
             CaseEvent::Failed(c, hash, err) => format!("[{}/{}] case {} {hash} FAILED: {err}", p.done, p.total, c.index),
-            CaseEvent::Busy(c, hash) => format!("[{}/{}] case {} {hash} is being computed by another sweep: left to it", p.done, p.total, c.index),
+            CaseEvent::Busy(c, hash) => {
+                format!("[{}/{}] case {} {hash} is being computed by another sweep: left to it", p.done, p.total, c.index)
+            }
         };
         if tty {
             if skipped {

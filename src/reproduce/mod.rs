@@ -307,7 +307,9 @@ pub fn reproduce(out: &Path, options: &Options, log: &mut dyn FnMut(usize, usize
                     )
                 }
                 CaseEvent::Failed(c, _, e) => format!("[{done}/{total}] {}: λ = {:.3e} FAILED: {e}", study.name, c.config.ridge.lambda),
-                CaseEvent::Busy(c, _) => format!("[{done}/{total}] {}: λ = {:.3e} being computed by another run", study.name, c.config.ridge.lambda),
+                CaseEvent::Busy(c, _) => {
+                    format!("[{done}/{total}] {}: λ = {:.3e} being computed by another run", study.name, c.config.ridge.lambda)
+                }
             };
             log(done, total, &line);
         };
