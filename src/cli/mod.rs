@@ -238,7 +238,8 @@ impl RidgeArgs {
 }
 
 /// Threads for every compute command. The numbers do not depend on it beyond round-off
-/// (1 vs 2 threads agree to 1e-12 relative), and are bit-identical from run to run at a fixed
+/// (relax, modes and buckling thresholds: 1 vs 2 threads agree to 1e-12 relative; the buckled
+/// state to ~1e-9, and it may be the mirror image), and are bit-identical from run to run at a fixed
 /// count.
 #[derive(clap::Args, Debug, Clone, Copy)]
 pub struct ThreadArgs {
