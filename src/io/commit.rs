@@ -20,6 +20,12 @@
 //! staging directory without a journal is removed (the old set was never touched), and stray
 //! temp files `.NAME.ridgesim-tmp.<pid>` of processes that no longer run are removed.
 //!
+//! Only ridgesim's own entries are touched: every committed directory carries [`DIR_MARKER`],
+//! and a commit refuses (before its commit point, so that OUT stays as it was) to replace a
+//! directory without it or one where it writes a file; superseded directories go only with it;
+//! recovery acts only on journals whose staging directory holds its lock file, on staging
+//! directories of that shape, and on temp files named `.NAME.ridgesim-tmp.<pid>`.
+//!
 //! Whether the writer of a staging directory still runs is decided by an advisory lock
 //! (`flock`) that the writer holds on `.staging-<pid>-<n>/.lock` until it is done: the kernel
 //! drops it when the process dies, so a recycled pid (a container that starts at pid 1 again)
