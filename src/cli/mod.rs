@@ -182,7 +182,7 @@ pub fn main() -> ExitCode {
 /// Options shared by every command that builds the ridge (docs/model.md §1–3).
 #[derive(clap::Args, Debug, Clone)]
 pub struct RidgeArgs {
-    /// Thickness aspect ratio λ = sqrt(κ/(Yh))/X, 1e-8 ≤ λ ≤ 0.1.
+    /// Thickness aspect ratio λ = sqrt(κ/(Yh))/X, 1e-7 ≤ λ ≤ 0.1.
     #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
     pub lambda: f64,
     /// Dihedral angle of the ridge in degrees, 60 ≤ angle ≤ 170 (90 = cube edge).

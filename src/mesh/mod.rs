@@ -154,15 +154,21 @@ pub struct RidgeMesh {
 }
 
 impl MeshSpec {
-    /// Check the ranges: 1e-8 ≤ λ ≤ 0.1, −0.99 ≤ ν ≤ 0.499, 1 ≤ resolution ≤ 128 (about 2.3 million
+    /// Check the ranges: 1e-7 ≤ λ ≤ 0.1 ([`LAMBDA_MIN`]), −0.99 ≤ ν ≤ 0.499, 1 ≤ resolution ≤ 128 (about 2.3 million
     /// nodes), 0.2 ≤ vertex floor ≤ 2 (units of h).
     pub fn validate(&self) -> Result<(), InputError> {
         crate::error::positive("lambda", self.lambda)?;
         if self.lambda > 0.1 {
             return Err(InputError::new("lambda", format!("got {}, allowed 0 < lambda ≤ 0.1", self.lambda)));
         }
-        if self.lambda < 1e-8 {
-            return Err(InputError::new("lambda", format!("got {}, allowed lambda ≥ 1e-8", self.lambda)));
+        if self.lambda < LAMBDA_MIN {
+            return Err(InputError::new(
+                "lambda",
+                format!(
+                    "got {:e}, allowed lambda ≥ {LAMBDA_MIN:e} (thinner sheets are λ⁻² > 1e14 stiffer in-plane than in bending, beyond double precision)",
+                    self.lambda
+                ),
+            ));
         }
         crate::error::in_range("nu", self.nu, -0.99, 0.499)?;
         if self.resolution < 1 || self.resolution > 128 {
@@ -370,16 +376,30 @@ pub enum MeshError {
     },
 }
 
+/// The thinnest sheet accepted. Measured (0.3.3, resolution 1): λ = 1e-7 relaxes to a certified
+/// minimum (721 Newton iterations, 19 s); at 1e-8, where Yh/κ = λ⁻² = 1e16 is the reciprocal of
+/// double precision, Newton stalls at |g| ~ 6e8 after 800 iterations. The mesh itself is fine
+/// there ([`Mesh::check`] judges each triangle by its own size).
+pub const LAMBDA_MIN: f64 = 1e-7;
+
+/// The smallest area of an accepted triangle relative to its longest edge squared (an
+/// equilateral triangle has √3/4 ≈ 0.43; 1e-10 is a sliver no mesh generator here makes).
+pub const SLIVER_AREA: f64 = 1e-10;
+
 impl Mesh {
-    /// Reject inverted, degenerate or out-of-range triangles.
+    /// Reject inverted, degenerate or out-of-range triangles. Degenerate is judged against the
+    /// triangle's own size — area ≤ [`SLIVER_AREA`] × (longest edge)² — not the sheet's: the
+    /// vertex cores of a thin sheet are fine (0.4 h = 1.3e-8 X at λ = 1e-8, areas ~1e-16 X²),
+    /// and a fixed threshold relative to the domain refused every mesh below λ ≈ 6e-8.
     pub fn check(&self) -> Result<(), MeshError> {
-        let scale = self.material.iter().fold(0.0f64, |s, p| s.max(p[0].abs()).max(p[1].abs())).max(1e-300);
         for (t, tri) in self.triangles.iter().enumerate() {
             if tri.iter().any(|&i| i >= self.material.len()) || tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
                 return Err(MeshError::BadIndex { triangle: t });
             }
-            let a = signed_area(self.material[tri[0]], self.material[tri[1]], self.material[tri[2]]);
-            if !(a > 1e-14 * scale * scale) {
+            let p = tri.map(|i| self.material[i]);
+            let a = signed_area(p[0], p[1], p[2]);
+            let longest = (0..3).map(|k| (p[(k + 1) % 3][0] - p[k][0]).hypot(p[(k + 1) % 3][1] - p[k][1])).fold(0.0f64, f64::max);
+            if !(a > SLIVER_AREA * longest * longest) {
                 return Err(MeshError::Degenerate { triangle: t, area: a });
             }
         }
@@ -621,6 +641,24 @@ mod tests {
             }
             last = Some((b.along_ridge_spacing_mid, rm.mesh.material.len()));
         }
+    }
+
+    #[test]
+    fn degeneracy_is_judged_by_each_triangle_s_own_size() {
+        // A well-shaped triangle 1e-9 across, far from the origin (the vertex core of a sheet at
+        // λ ~ 1e-8 in a unit domain), is accepted; a fixed threshold relative to the domain
+        // (1e-14) refused it. A sliver, a flat and an inverted triangle are not.
+        let tri = |c: [[f64; 2]; 3]| Mesh { material: c.to_vec(), triangles: vec![[0, 1, 2]] };
+        let d = 1e-9;
+        assert!(tri([[0.5, 0.0], [0.5 + d, 0.0], [0.5, d]]).check().is_ok());
+        assert!(tri([[0.5, 0.0], [0.5 + d, 0.0], [0.5 + 0.5 * d, 1e-12 * d]]).check().is_err());
+        assert!(tri([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]).check().is_err());
+        assert!(tri([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]]).check().is_err());
+        // The meshes of the thinnest sheets accepted are fine, and thinner ones are refused by
+        // the λ range, not by the mesh.
+        assert!(spec(LAMBDA_MIN, 1, Flanks::Short).build().is_ok());
+        let e = spec(0.5 * LAMBDA_MIN, 1, Flanks::Short).validate().unwrap_err();
+        assert_eq!(e.field, "lambda");
     }
 
     #[test]
