@@ -264,8 +264,9 @@ fn an_interrupted_sweep_resumes_from_its_written_rows() {
 
 #[test]
 fn the_default_resolution_follows_lambda_below_5e_6() {
-    // 4 over the paper's range and down to 5e-6, then finer (6 at 1e-6) so the mesh stays
-    // converged to 1% (measured: the mesh error falls like N⁻², its prefactor grows like λ^−0.86).
+    // 4 over the paper's range and down to 5e-6, then finer (6 at 1e-6) so that one more
+    // refinement changes the energy by < 1% (measured: the mesh error falls like N⁻², its
+    // prefactor grows like λ^−0.86).
     for (lambda, n) in [(1e-2, 4), (1.25e-3, 4), (1.77e-5, 4), (5e-6, 4), (2e-6, 5), (1e-6, 6)] {
         assert_eq!(ridgesim::default_resolution(lambda), n, "λ = {lambda}");
     }

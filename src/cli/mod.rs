@@ -192,8 +192,8 @@ pub struct RidgeArgs {
     #[arg(long, value_enum, default_value_t = crate::geometry::Flanks::Short)]
     pub flanks: crate::geometry::Flanks,
     /// Mesh resolution knob N ≥ 1 (1 = coarsest usable mesh).
-    /// Default: 4, finer below λ = 5e-6 (⌈4 (5e-6/λ)^0.18⌉, 6 at λ = 1e-6) so that the mesh stays
-    /// converged to 1%.
+    /// Default: 4, finer below λ = 5e-6 (⌈4 (5e-6/λ)^0.18⌉, 6 at λ = 1e-6) so that one more
+    /// refinement changes the energy by < 1% (about a 2–2.5% error at the measured N⁻² rate).
     #[arg(long, allow_hyphen_values = true)]
     pub resolution: Option<u32>,
     /// Poisson ratio of the stretching energy.
