@@ -372,8 +372,12 @@ pub fn energy_within(mesh: &crate::mesh::Mesh, element_energies: &[[f64; 2]], ce
 /// the cores are cone-like and scale otherwise (docs/fidelity.md row 5), so the split tells which
 /// part sets a fitted exponent.
 pub fn vertex_core_energies(ridge: &Ridge, q: &[f64]) -> [VertexCoreEnergy; 4] {
+    vertex_core_energies_of(ridge, &ridge.model.triangle_fields(q))
+}
+
+/// [`vertex_core_energies`] from the state's per-triangle fields, for a caller that has them.
+pub fn vertex_core_energies_of(ridge: &Ridge, fields: &crate::energy::TriangleFields) -> [VertexCoreEnergy; 4] {
     let sheet = ridge.model.sheet();
-    let fields = ridge.model.triangle_fields(q);
     let energies: Vec<[f64; 2]> = (0..sheet.mesh.triangles.len())
         .map(|t| [fields.bending_density[t] * sheet.stretch[t].area, fields.stretching_density[t] * sheet.stretch[t].area])
         .collect();
@@ -405,8 +409,13 @@ pub struct GaussBonnet {
 
 /// [`GaussBonnet`] of the state `q`.
 pub fn gauss_bonnet(ridge: &Ridge, q: &[f64]) -> GaussBonnet {
+    gauss_bonnet_of(ridge, &ridge.model.triangle_fields(q))
+}
+
+/// [`gauss_bonnet`] from the state's per-triangle fields, for a caller that has them.
+pub fn gauss_bonnet_of(ridge: &Ridge, fields: &crate::energy::TriangleFields) -> GaussBonnet {
     let sheet = ridge.model.sheet();
-    let fields = ridge.model.triangle_fields(q);
+    // Per triangle [A det C, 0]: the pair that `energy_within` sums, its second slot unused.
     let gaussian: Vec<[f64; 2]> =
         fields.curvature.iter().zip(&sheet.stretch).map(|(c, s)| [s.area * (c[0] * c[2] - c[1] * c[1]), 0.0]).collect();
     let integral: f64 = gaussian.iter().map(|g| g[0]).sum();

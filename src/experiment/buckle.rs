@@ -8,7 +8,7 @@ use crate::config::{Ridge, RidgeConfig};
 use crate::energy::Energies;
 use crate::load::{Checkpoint, LoadPath, LoadRun, LoadSettings, LoadStep};
 use crate::observe::{
-    GaussBonnet, NewRidges, RidgeProfile, VertexCoreEnergy, gauss_bonnet, new_ridges, ridge_profile, vertex_core_energies,
+    GaussBonnet, NewRidges, RidgeProfile, VertexCoreEnergy, gauss_bonnet_of, new_ridges, ridge_profile, vertex_core_energies_of,
 };
 use crate::solve::SolveSettings;
 use serde::{Deserialize, Serialize};
@@ -289,6 +289,7 @@ pub fn buckle_resumable(
     let config = ridge.config;
     let e_rest = path.rest.energies.elastic();
     let rest_profile = profile_of(ridge, &path.rest);
+    let rest_fields = ridge.model.triangle_fields(&path.rest.q);
     let mut states = vec![NamedState { name: "rest".into(), step: path.rest.clone(), profile: rest_profile, cells: Vec::new() }];
     let mut summary = BuckleSummary {
         ridgesim_version: crate::VERSION.to_string(),
@@ -304,8 +305,8 @@ pub fn buckle_resumable(
             ridge_width: finite(states[0].profile.ridge_width()),
             longitudinal_radius: finite(states[0].profile.longitudinal_radius()),
             max_ratio: states[0].profile.max_ratio(),
-            vertex_core: Some(vertex_core_energies(ridge, &path.rest.q)),
-            gauss_bonnet: Some(gauss_bonnet(ridge, &path.rest.q)),
+            vertex_core: Some(vertex_core_energies_of(ridge, &rest_fields)),
+            gauss_bonnet: Some(gauss_bonnet_of(ridge, &rest_fields)),
         },
         steps: path.steps.len(),
         seconds: 0.0,
@@ -329,6 +330,8 @@ pub fn buckle_resumable(
         let th_profile = profile_of(ridge, th);
         let bk_profile = profile_of(ridge, bk);
         let e_c = th.energies.elastic();
+        // Each state's per-triangle fields once, for its vertex cores, Gauss–Bonnet and the new ridges.
+        let (th_fields, bk_fields) = (ridge.model.triangle_fields(&th.q), ridge.model.triangle_fields(&bk.q));
         summary.threshold = Some(ThresholdSummary {
             load: th.load,
             delta: th.delta,
@@ -340,8 +343,8 @@ pub fn buckle_resumable(
             lowest_eigenvalue: th.lowest_eigenvalue,
             load_precision: bk.load / th.load - 1.0,
             eigenvalues: th.eigenvalues.clone(),
-            vertex_core: Some(vertex_core_energies(ridge, &th.q)),
-            gauss_bonnet: Some(gauss_bonnet(ridge, &th.q)),
+            vertex_core: Some(vertex_core_energies_of(ridge, &th_fields)),
+            gauss_bonnet: Some(gauss_bonnet_of(ridge, &th_fields)),
         });
         summary.buckled_state = Some(StateSummary {
             load: bk.load,
@@ -349,7 +352,7 @@ pub fn buckle_resumable(
             energy: bk.energies.elastic(),
             energies: bk.energies,
             ridge_strain_mid: bk.ridge_strain,
-            gauss_bonnet: Some(gauss_bonnet(ridge, &bk.q)),
+            gauss_bonnet: Some(gauss_bonnet_of(ridge, &bk_fields)),
         });
         // A shell rests at zero energy: the ratio is meaningless there, the work is not.
         summary.energy_ratio = if summary.shell { None } else { finite(e_c / e_rest) };
@@ -358,12 +361,12 @@ pub fn buckle_resumable(
         let (_, rest_mid_curvature) = states[0].profile.near_midpoint();
         let mut buckled_cells = Vec::new();
         if rest_mid_curvature.is_finite() && rest_mid_curvature > 0.0 {
-            let (before, after) = (ridge.model.triangle_fields(&th.q).curvature, ridge.model.triangle_fields(&bk.q).curvature);
+            let (before, after) = (&th_fields.curvature, &bk_fields.curvature);
             let sheet = ridge.model.sheet();
             let area: Vec<f64> = sheet.stretch.iter().map(|s| s.area).collect();
-            let found = new_ridges(&sheet.mesh, &area, &before, &after, rest_mid_curvature);
+            let found = new_ridges(&sheet.mesh, &area, before, after, rest_mid_curvature);
             let cell = |name: &str, values: Vec<f64>| crate::io::vtu::DataArray { name: name.into(), components: 1, values };
-            buckled_cells.push(cell("curvature_uu_change", after.iter().zip(&before).map(|(a, b)| a[0] - b[0]).collect()));
+            buckled_cells.push(cell("curvature_uu_change", after.iter().zip(before).map(|(a, b)| a[0] - b[0]).collect()));
             buckled_cells.push(cell("new_ridge", found.labels.iter().map(|&l| l as f64).collect()));
             summary.new_ridges = Some(found);
         }

@@ -96,6 +96,7 @@ impl RelaxSummary {
         let c = ridge.config;
         let profile = crate::observe::ridge_profile(ridge, &m.q);
         let (mid_strain, mid_curvature) = profile.near_midpoint();
+        let fields = ridge.model.triangle_fields(&m.q);
         RelaxSummary {
             ridgesim_version: crate::VERSION.to_string(),
             config: c,
@@ -119,8 +120,8 @@ impl RelaxSummary {
             midpoint_strain_scaled: finite(mid_strain * c.lambda.powf(-2.0 / 3.0)),
             midpoint_curvature: finite(mid_curvature),
             midpoint_curvature_scaled: finite(mid_curvature * c.lambda.cbrt()),
-            vertex_core: Some(crate::observe::vertex_core_energies(ridge, &m.q)),
-            gauss_bonnet: Some(crate::observe::gauss_bonnet(ridge, &m.q)),
+            vertex_core: Some(crate::observe::vertex_core_energies_of(ridge, &fields)),
+            gauss_bonnet: Some(crate::observe::gauss_bonnet_of(ridge, &fields)),
             thickness_h: ridge.model.material.thickness(),
             gradient_norm: m.gradient_norm,
             last_energy_change: finite(m.last_energy_change),

@@ -491,7 +491,7 @@ fn recover_as(dir: &Path, clean: bool) -> io::Result<Recovery> {
         // Every commit's staging directory holds its lock file until the journal is gone: a
         // journal without one is not a ridgesim commit (a planted one could name any file in
         // `remove`) and is left alone.
-        if !fs::symlink_metadata(staging.join(LOCK)).is_ok_and(|m| m.is_file()) {
+        if !has_lock_file(&staging) {
             continue;
         }
         let Some(_lock) = claim(&staging, parse_pid(&journal.staging)) else { continue }; // its writer runs
@@ -520,8 +520,8 @@ fn recover_as(dir: &Path, clean: bool) -> io::Result<Recovery> {
         }
         // Only ridgesim's: one that holds its lock file, or one left empty (or with only the
         // lock about to be renamed) by a writer killed as it began.
-        let ours = staging.join(LOCK).is_file()
-            || fs::read_dir(&staging).is_ok_and(|mut l| l.all(|e| e.is_ok_and(|e| e.file_name() == ".lock-new")));
+        let ours =
+            has_lock_file(&staging) || fs::read_dir(&staging).is_ok_and(|mut l| l.all(|e| e.is_ok_and(|e| e.file_name() == ".lock-new")));
         if !ours {
             continue;
         }
@@ -549,6 +549,12 @@ fn recover_as(dir: &Path, clean: bool) -> io::Result<Recovery> {
 /// them. The study store's case directories are cleaned with it too.
 pub fn is_stale_temp(dir: &Path, name: &str) -> bool {
     temp_pid(name).is_some_and(|pid| fs::symlink_metadata(dir.join(name)).is_ok_and(|m| m.is_file()) && !pid_alive(pid))
+}
+
+/// Whether a staging directory holds its lock file (a regular file, not a link): every staging
+/// directory of ridgesim has one from its first moments until it is removed.
+fn has_lock_file(staging: &Path) -> bool {
+    fs::symlink_metadata(staging.join(LOCK)).is_ok_and(|m| m.is_file())
 }
 
 /// The pid of a temp file of [`super::write_atomic`] (`.NAME.ridgesim-tmp.<pid>`) or of the
@@ -642,22 +648,23 @@ pub struct DirLock {
 /// unsupported the lock is granted (best effort).
 pub fn lock_directory(dir: &Path) -> io::Result<Option<DirLock>> {
     fs::create_dir_all(dir)?;
-    let file = File::open(dir)?;
-    Ok(match try_lock(&file) {
+    Ok(hold(File::open(dir)?))
+}
+
+/// The lock on `file` for this process, None while another holds it (granted where flock is
+/// unsupported).
+fn hold(file: File) -> Option<DirLock> {
+    match try_lock(&file) {
         Lock::Busy => None,
         Lock::Acquired | Lock::Unsupported => Some(DirLock { _file: file }),
-    })
+    }
 }
 
 /// Take the lock `DIR/NAME` for one writer at a time: `Ok(None)` when another process holds it.
 /// Where flock is unsupported the lock is granted (best effort, as for staging directories).
 pub fn lock_dir(dir: &Path, name: &str) -> io::Result<Option<DirLock>> {
     fs::create_dir_all(dir)?;
-    let file = fs::OpenOptions::new().create(true).truncate(false).write(true).open(dir.join(name))?;
-    Ok(match try_lock(&file) {
-        Lock::Busy => None,
-        Lock::Acquired | Lock::Unsupported => Some(DirLock { _file: file }),
-    })
+    Ok(hold(fs::OpenOptions::new().create(true).truncate(false).write(true).open(dir.join(name))?))
 }
 
 enum Lock {
